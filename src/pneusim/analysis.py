@@ -1,0 +1,227 @@
+"""Results and the air accounting: time series, stroke times, supply air, exergy, savings.
+
+Supply air is the mass that passes the two supply edges of the 5/3 valve from the supply,
+integrated over time (net of any backflow). It is reported in kg and in normal litres
+(ISO 8778 reference atmosphere: 20 C, 100 kPa, dry air: ``rho_N = 100 kPa / (R 293.15 K)``),
+and as the isothermal exergy of compressed air, ``m R T_a ln(Ps / Pa)`` (J), the least work
+that compressing it from the ambient could have cost.
+
+The saving of a bridging run is measured against the same system and motion task without
+bridging: ``100 (m_plain - m_bridging) / m_plain`` percent of supply air.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import system as sysm
+from .params import System
+from .scenario import Scenario
+from .solver import SolverOptions, StepRecord, integrate_scenario
+
+T_NORMAL = 293.15
+"""ISO 8778 reference temperature, K."""
+P_NORMAL = 1.0e5
+"""ISO 8778 reference pressure, Pa."""
+
+COLUMNS: dict[str, tuple[str, str]] = {
+    "t": ("s", "time"),
+    "x": ("m", "piston position, 0 at mid-stroke, positive extending"),
+    "v": ("m/s", "piston velocity"),
+    "x_s": ("m", "spool position, positive connects supply to chamber 1"),
+    "v_s": ("m/s", "spool velocity"),
+    "P1": ("Pa", "chamber 1 (cap side) pressure, absolute"),
+    "P2": ("Pa", "chamber 2 (rod side) pressure, absolute"),
+    "T1": ("K", "chamber 1 gas temperature"),
+    "T2": ("K", "chamber 2 gas temperature"),
+    "m1": ("kg", "air in chamber 1, P1 V1 / (R T1)"),
+    "m2": ("kg", "air in chamber 2, P2 V2 / (R T2)"),
+    "V1": ("m^3", "chamber 1 volume"),
+    "V2": ("m^3", "chamber 2 volume"),
+    "p_v1": ("Pa", "pressure at the valve end of tube 1"),
+    "p_v2": ("Pa", "pressure at the valve end of tube 2"),
+    "u": ("-", "5/3 valve command, [-1, 1]"),
+    "bridge": ("-", "bridge command, 1 open, 0 closed"),
+    "b": ("-", "bridge opening, [0, 1]"),
+    "mdot_sup1": ("kg/s", "flow from the supply through chamber 1's supply edge"),
+    "mdot_ex1": ("kg/s", "flow to the exhaust through chamber 1's exhaust edge"),
+    "mdot_sup2": ("kg/s", "flow from the supply through chamber 2's supply edge"),
+    "mdot_ex2": ("kg/s", "flow to the exhaust through chamber 2's exhaust edge"),
+    "mdot_in1": ("kg/s", "flow delivered into chamber 1 by tube 1 (or the valve)"),
+    "mdot_in2": ("kg/s", "flow delivered into chamber 2 by tube 2 (or the valve)"),
+    "mdot_br": ("kg/s", "flow through the bridge, chamber 1 to chamber 2"),
+    "m_sup": ("kg", "cumulative supply air (both supply edges, net)"),
+    "m_ex": ("kg", "cumulative exhaust air (both exhaust edges, net)"),
+    "m_br": ("kg", "cumulative air moved from chamber 1 to chamber 2 by the bridge"),
+    "m_t1": ("kg", "air held in tube 1"),
+    "m_t2": ("kg", "air held in tube 2"),
+    "F_f": ("N", "piston friction force (Coulomb and stiction; opposes positive motion)"),
+    "step": ("-", "index of the scenario step"),
+}
+"""Columns of :attr:`Result.timeseries`: name -> (unit, meaning)."""
+
+
+def normal_litres(mass: float, R: float) -> float:
+    """Volume of ``mass`` kg of air at ISO 8778 reference conditions, in litres."""
+    return mass * R * T_NORMAL / P_NORMAL * 1000.0
+
+
+def isothermal_exergy(mass: float, R: float, T: float, Ps: float, Pa: float) -> float:
+    """Isothermal exergy of ``mass`` kg of air at ``Ps`` in surroundings at ``Pa``, ``T``, J."""
+    return mass * R * T * math.log(Ps / Pa)
+
+
+@dataclass
+class Result:
+    """A finished simulation: the time series, the steps, the summary."""
+
+    system: System
+    scenario: Scenario
+    options: SolverOptions
+    timeseries: pd.DataFrame
+    steps: list[StepRecord]
+    summary: dict[str, Any]
+    y0: np.ndarray = field(repr=False)
+    y_end: np.ndarray = field(repr=False)
+    n_steps: int = 0
+    n_events: int = 0
+
+
+def simulate(system: System | None = None, scenario: Scenario | None = None,
+             options: SolverOptions | None = None) -> Result:
+    """Simulate ``scenario`` (default: the reference task) on ``system`` (default: reference)."""
+    from .scenario import reference_task
+
+    system = System() if system is None else system
+    scenario = reference_task(False) if scenario is None else scenario
+    options = SolverOptions() if options is None else options
+    run = integrate_scenario(system, scenario, options)
+    k = run.k
+    Y = np.array(run.rows_y)
+    O = np.array(run.rows_o)
+    Dd = np.array(run.rows_d)
+    ts = np.array(run.rows_t)
+    T1 = Y[:, sysm.I_T1]
+    T2 = Y[:, sysm.I_T2]
+    V1 = O[:, sysm.O_V1]
+    V2 = O[:, sysm.O_V2]
+    y0 = run.y0
+    m_line = Y[:, sysm.I_MSUP1] - Y[:, sysm.I_MEX1], Y[:, sysm.I_MSUP2] - Y[:, sysm.I_MEX2]
+    df = pd.DataFrame({
+        "t": ts,
+        "x": Y[:, sysm.I_X],
+        "v": Y[:, sysm.I_V],
+        "x_s": Y[:, sysm.I_XS],
+        "v_s": Y[:, sysm.I_VS],
+        "P1": Y[:, sysm.I_P1],
+        "P2": Y[:, sysm.I_P2],
+        "T1": T1,
+        "T2": T2,
+        "m1": Y[:, sysm.I_P1] * V1 / (k.R * T1),
+        "m2": Y[:, sysm.I_P2] * V2 / (k.R * T2),
+        "V1": V1,
+        "V2": V2,
+        "p_v1": O[:, sysm.O_PV1],
+        "p_v2": O[:, sysm.O_PV2],
+        "u": Dd[:, sysm.D_U],
+        "bridge": Dd[:, sysm.D_BCMD],
+        "b": O[:, sysm.O_B],
+        "mdot_sup1": O[:, sysm.O_QSUP1],
+        "mdot_ex1": O[:, sysm.O_QEX1],
+        "mdot_sup2": O[:, sysm.O_QSUP2],
+        "mdot_ex2": O[:, sysm.O_QEX2],
+        "mdot_in1": O[:, sysm.O_QIN1],
+        "mdot_in2": O[:, sysm.O_QIN2],
+        "mdot_br": O[:, sysm.O_QBR],
+        "m_sup": Y[:, sysm.I_MSUP1] + Y[:, sysm.I_MSUP2],
+        "m_ex": Y[:, sysm.I_MEX1] + Y[:, sysm.I_MEX2],
+        "m_br": Y[:, sysm.I_MBR],
+        "m_t1": sysm.tube_content(k, y0[sysm.I_P1]) + m_line[0] - Y[:, sysm.I_MIN1],
+        "m_t2": sysm.tube_content(k, y0[sysm.I_P2]) + m_line[1] - Y[:, sysm.I_MIN2],
+        "F_f": O[:, sysm.O_FF],
+        "step": np.array(run.rows_step, dtype=int),
+    })
+    summary = summarise(system, scenario, run.steps, run.y0, run.y)
+    return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),
+                  run.n_steps, run.n_events)
+
+
+def _supply(y: np.ndarray) -> float:
+    return float(y[sysm.I_MSUP1] + y[sysm.I_MSUP2])
+
+
+def _stroke(steps: list[StepRecord], phase: str) -> tuple[float | None, float, float]:
+    """Duration of the first run of consecutive steps of ``phase`` (None if not completed),
+    and the supply air and start time of that run."""
+    run: list[StepRecord] = []
+    for s in steps:
+        if s.phase == phase:
+            run.append(s)
+        elif run:
+            break
+    if not run:
+        return None, 0.0, 0.0
+    air = _supply(run[-1].y_end) - _supply(run[0].y_start)
+    done = run[-1].ended_by == "condition"
+    return (run[-1].t_end - run[0].t_start) if done else None, air, run[0].t_start
+
+
+def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: np.ndarray,
+              y_end: np.ndarray) -> dict[str, Any]:
+    """The run's figures: stroke and cycle times, supply air (kg, normal litres), exergy."""
+    R = system.gas.R
+    m_sup = _supply(y_end) - _supply(y0)
+    ext, air_ext, _ = _stroke(steps, "extend")
+    ret, air_ret, _ = _stroke(steps, "retract")
+    m_ex = float(y_end[sysm.I_MEX1] + y_end[sysm.I_MEX2])
+    return {
+        "scenario": scenario.name,
+        "chamber_model": system.chamber.model,
+        "extension_time_s": ext,
+        "retraction_time_s": ret,
+        "cycle_time_s": steps[-1].t_end - steps[0].t_start,
+        "supply_air_kg": m_sup,
+        "supply_air_nl": normal_litres(m_sup, R),
+        "supply_exergy_j": isothermal_exergy(m_sup, R, system.ambient.T, system.supply.Ps,
+                                             system.ambient.Pa),
+        "supply_air_extension_kg": air_ext,
+        "supply_air_retraction_kg": air_ret,
+        "exhaust_air_kg": m_ex,
+        "bridge_air_kg": float(y_end[sysm.I_MBR]),
+        "timed_out_steps": [s.name for s in steps if s.ended_by == "timeout"],
+    }
+
+
+def compare(system: System | None = None, bridging: Scenario | None = None,
+            plain: Scenario | None = None,
+            options: SolverOptions | None = None) -> tuple[Result, Result, dict[str, Any]]:
+    """Run a task with and without bridging; return both results and the saving.
+
+    The summary holds each run's figures (``plain_*``, ``bridging_*``) and
+    ``saving_percent`` of supply air, ``saving_kg``, ``saving_nl``.
+    """
+    from .scenario import reference_task
+
+    bridging = reference_task(True) if bridging is None else bridging
+    plain = reference_task(False) if plain is None else plain
+    r_plain = simulate(system, plain, options)
+    r_bridge = simulate(system, bridging, options)
+    sp, sb = r_plain.summary, r_bridge.summary
+    saving = sp["supply_air_kg"] - sb["supply_air_kg"]
+    out: dict[str, Any] = {}
+    for key in ("extension_time_s", "retraction_time_s", "cycle_time_s", "supply_air_kg",
+                "supply_air_nl", "supply_exergy_j"):
+        out[key] = sb[key]
+        out[f"plain_{key}"] = sp[key]
+        out[f"bridging_{key}"] = sb[key]
+    out["bridge_air_kg"] = sb["bridge_air_kg"]
+    out["saving_kg"] = saving
+    out["saving_nl"] = sp["supply_air_nl"] - sb["supply_air_nl"]
+    out["saving_percent"] = 100.0 * saving / sp["supply_air_kg"] if sp["supply_air_kg"] else 0.0
+    out["chamber_model"] = sb["chamber_model"]
+    return r_plain, r_bridge, out

@@ -1,0 +1,33 @@
+"""The 2/2 bridging valve between chamber 1 and chamber 2.
+
+Normally closed, on/off. Its flow is eq. (8)-(9) through a constant area ``A_b`` scaled
+by the opening ``b`` in [0, 1]; the upstream side is the higher-pressure chamber. A command
+to open or close moves ``b`` linearly over the switching time ``t_sw`` (instant for 0).
+Air that crosses it leaves one chamber and enters the other: the two chambers' total mass
+is unchanged by it.
+"""
+
+from __future__ import annotations
+
+from .orifice import signed_flow
+
+
+def opening(t: float, t_cmd: float, b_cmd: float, b_start: float, t_sw: float) -> float:
+    """Opening ``b(t)`` in [0, 1] after a command to ``b_cmd`` at ``t_cmd`` from ``b_start``."""
+    if t_sw <= 0.0:
+        return b_cmd
+    rate = (t - t_cmd) / t_sw
+    if b_cmd > b_start:
+        return min(b_cmd, b_start + rate)
+    return max(b_cmd, b_start - rate)
+
+
+def ramp_end(t_cmd: float, b_cmd: float, b_start: float, t_sw: float) -> float:
+    """Time at which the opening reaches its commanded value, s."""
+    return t_cmd + abs(b_cmd - b_start) * t_sw
+
+
+def bridge_flow(b: float, A_b: float, c_f: float, P1: float, T1: float, P2: float, T2: float,
+                kappa: float, C1: float, C2: float, p_cr: float, b_lam: float) -> float:
+    """Mass flow from chamber 1 to chamber 2 through the bridge, kg/s (negative: 2 to 1)."""
+    return signed_flow(b * A_b, c_f, P1, T1, P2, T2, kappa, C1, C2, p_cr, b_lam)

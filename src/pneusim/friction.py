@@ -1,0 +1,132 @@
+"""Stick-slip friction (the seed's Fig. 3, Karnopp's model) of a body between two stops.
+
+The same model serves the piston (``F_stick``, ``F_slip``, band ``dV``) and the valve spool
+(Coulomb friction ``F_fs`` for both forces, band ``dV_s``).
+
+Karnopp's model, written as the limit it describes: within the velocity band
+``|v| < dV`` friction balances the applied force ``F_net`` up to ``F_stick``; beyond the band
+it is ``F_slip sign(v)``. A body is therefore in one of three modes:
+
+- ``HELD``: at rest (``v = 0``), stuck by friction or resting against a stop, friction (or
+  the stop) balancing ``F_net``. It breaks away when ``|F_net|`` exceeds ``F_stick`` in a
+  direction that is free (not into a stop it rests on).
+- ``BAND``: breaking away, ``|v| < dV``; friction is ``F_stick`` against ``F_net``'s
+  direction ``s``. It slides once ``|v|`` reaches ``dV``; it sticks again if ``s F_net``
+  falls back to ``F_stick``.
+- ``SLIP``: sliding, ``|v| >= dV``, friction ``F_slip sign(v)``. When ``|v|`` falls back to
+  ``dV`` it sticks (``v`` is set to 0, losing at most ``M dV^2 / 2``) if ``|F_net| <=
+  F_stick``, else it re-enters the band.
+
+A stop is a hard, inelastic end: reaching it sets ``v = 0`` and the mode to ``HELD``.
+``LOCKED`` holds the body for good (the blocked-piston test).
+
+Every switch is an up-crossing (from below zero to zero or above) of one of
+:data:`N_EVENTS` event functions, located by the solver, which then restarts the
+integration in the new mode. Inactive event functions return -1.
+"""
+
+from __future__ import annotations
+
+HELD = 0
+BAND = 1
+SLIP = 2
+LOCKED = 3
+
+N_EVENTS = 5
+INACTIVE = -1.0
+
+
+def friction_force(mode: int, s: float, v: float, F_net: float, F_stick: float,
+                   F_slip: float) -> float:
+    """Friction force on the body in the given mode, N (positive opposes positive motion).
+
+    ``F_net`` is every other force on the body (viscous damping included); ``s`` the
+    breakaway direction in ``BAND``. In ``HELD`` and ``LOCKED`` friction (or the stop)
+    balances ``F_net`` exactly.
+    """
+    if mode == SLIP:
+        return F_slip if v > 0.0 else -F_slip
+    if mode == BAND:
+        return F_stick * s
+    return F_net
+
+
+def acceleration(mode: int, s: float, v: float, F_net: float, F_stick: float,
+                 F_slip: float, M: float) -> float:
+    """Acceleration ``(F_net - F_f) / M`` of the body, m/s^2 (0 while held)."""
+    if mode == HELD or mode == LOCKED:
+        return 0.0
+    return (F_net - friction_force(mode, s, v, F_net, F_stick, F_slip)) / M
+
+
+def karnopp_force(v: float, F_net: float, F_stick: float, F_slip: float, dV: float) -> float:
+    """Karnopp's friction force as a plain function of ``v`` and ``F_net``, N.
+
+    Inside the band ``|v| < dV``: ``F_net`` saturated at ``+-F_stick``; outside:
+    ``F_slip sign(v)``. The mode machinery above is this function with its band treated
+    exactly; it is kept for reference and tests.
+    """
+    if abs(v) < dV:
+        return max(-F_stick, min(F_stick, F_net))
+    return F_slip if v > 0.0 else -F_slip
+
+
+def event_values(mode: int, s: float, x: float, v: float, F_net: float, x_lo: float,
+                 x_hi: float, F_stick: float, dV: float, out: list | None = None) -> list:
+    """The body's :data:`N_EVENTS` event functions; a switch is an up-crossing of one.
+
+    Index: 0 and 1 break away (``HELD``: forwards, backwards) or reach the band edge
+    (``BAND``: ``+dV``, ``-dV``; ``SLIP``: index 0, ``|v|`` falls to ``dV``); 2 sticks in
+    the band; 3 and 4 reach the upper and lower stop.
+    """
+    g = out if out is not None else [INACTIVE] * N_EVENTS
+    for k in range(N_EVENTS):
+        g[k] = INACTIVE
+    if mode == HELD:
+        if x < x_hi:
+            g[0] = F_net - F_stick
+        if x > x_lo:
+            g[1] = -F_net - F_stick
+    elif mode == BAND:
+        g[0] = v - dV
+        g[1] = -v - dV
+        g[2] = F_stick - s * F_net
+        g[3] = x - x_hi
+        g[4] = x_lo - x
+    elif mode == SLIP:
+        g[0] = dV - (v if v > 0.0 else -v)
+        g[3] = x - x_hi
+        g[4] = x_lo - x
+    return g
+
+
+def transition(mode: int, s: float, event: int, v: float, F_net: float,
+               F_stick: float) -> tuple[int, float, bool]:
+    """New ``(mode, s, stop_velocity)`` after ``event`` fires in ``mode``.
+
+    ``stop_velocity`` is True where the velocity must be set to zero (sticking, a stop).
+    """
+    if mode == HELD:
+        return BAND, (1.0 if event == 0 else -1.0), False
+    if mode == BAND:
+        if event in (0, 1):
+            return SLIP, s, False
+        return HELD, s, True
+    if mode == SLIP:
+        if event == 0:
+            if abs(F_net) <= F_stick:
+                return HELD, s, True
+            return BAND, (1.0 if F_net > 0.0 else -1.0), False
+        return HELD, s, True
+    return mode, s, False
+
+
+def settle(mode: int, s: float, x: float, F_net: float, x_lo: float, x_hi: float,
+           F_stick: float) -> tuple[int, float]:
+    """Mode of a held body that must break away at once (``|F_net| > F_stick``, free side)."""
+    if mode == HELD:
+        if F_net > F_stick and x < x_hi:
+            return BAND, 1.0
+        if -F_net > F_stick and x > x_lo:
+            return BAND, -1.0
+    return mode, s

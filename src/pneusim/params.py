@@ -1,0 +1,379 @@
+"""Typed, immutable, validated parameters of the pneumatic system, one class per component.
+
+Every value is in SI units (m, kg, s, Pa absolute, K). Each field carries its unit, a
+one-line description and the rule it must obey; a value that breaks a rule is refused on
+construction with a :class:`ParameterError` that names the parameter, its value and the rule.
+
+The defaults are the reference system (``shared/REFERENCE_SYSTEM.md`` of the project):
+an ISO 15552 cylinder of 32 mm bore and 200 mm stroke, a proportional 5/3 valve of about
+700 l/min and a 2/2 bridging valve of about 200 l/min, joined by 1 m tubes of 4 mm bore.
+
+Parameters are addressed as ``PART.NAME`` (for example ``cylinder.D`` or ``valve.p_w``) in
+files, on the command line (``--set``) and in :meth:`System.with_overrides`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+
+class ParameterError(ValueError):
+    """A parameter value that breaks its rule (wrong type, out of range, inconsistent)."""
+
+
+def param(
+    default: Any,
+    unit: str,
+    doc: str,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    integer: bool = False,
+) -> Any:
+    """Declare a parameter field with its unit, description and valid range."""
+    meta = {
+        "unit": unit,
+        "doc": doc,
+        "gt": gt,
+        "ge": ge,
+        "lt": lt,
+        "le": le,
+        "choices": choices,
+        "integer": integer,
+    }
+    return field(default=default, metadata=meta)
+
+
+def range_text(meta: dict[str, Any]) -> str:
+    """Human-readable valid range of a parameter, e.g. ``> 0`` or ``[1, 1.4]``."""
+    if meta.get("choices"):
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    lo = hi = ""
+    if meta.get("gt") is not None:
+        lo = f"> {meta['gt']:g}"
+    elif meta.get("ge") is not None:
+        lo = f">= {meta['ge']:g}"
+    if meta.get("lt") is not None:
+        hi = f"< {meta['lt']:g}"
+    elif meta.get("le") is not None:
+        hi = f"<= {meta['le']:g}"
+    text = " and ".join(s for s in (lo, hi) if s)
+    if meta.get("integer"):
+        text = ("integer " + text).strip()
+    return text or "any finite value"
+
+
+class _Component:
+    """Mixin: field-by-field validation from the metadata, then cross-field rules."""
+
+    part: str = ""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            meta = f.metadata
+            name = f"{self.part}.{f.name}"
+            if meta.get("choices"):
+                if not isinstance(value, str) or value not in meta["choices"]:
+                    raise ParameterError(
+                        f"{name} = {value!r}: must be {range_text(meta)}"
+                    )
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(
+                    f"{name} = {value!r}: must be a number ({meta['unit']}), "
+                    f"got {type(value).__name__}"
+                )
+            if not math.isfinite(value):
+                raise ParameterError(f"{name} = {value!r}: must be finite")
+            if meta.get("integer"):
+                if float(value) != int(value):
+                    raise ParameterError(f"{name} = {value!r}: must be an integer")
+                object.__setattr__(self, f.name, int(value))
+            else:
+                object.__setattr__(self, f.name, float(value))
+            value = getattr(self, f.name)
+            bad = (
+                (meta.get("gt") is not None and not value > meta["gt"])
+                or (meta.get("ge") is not None and not value >= meta["ge"])
+                or (meta.get("lt") is not None and not value < meta["lt"])
+                or (meta.get("le") is not None and not value <= meta["le"])
+            )
+            if bad:
+                raise ParameterError(
+                    f"{name} = {value:g} {meta['unit']}: must be {range_text(meta)}"
+                )
+        self._check()
+
+    def _check(self) -> None:
+        """Cross-field rules; overridden where a component has any."""
+
+    def _fail(self, name: str, rule: str) -> None:
+        value = getattr(self, name)
+        unit = self.__dataclass_fields__[name].metadata["unit"]  # type: ignore[attr-defined]
+        raise ParameterError(f"{self.part}.{name} = {value:g} {unit}: {rule}")
+
+
+@dataclass(frozen=True)
+class Gas(_Component):
+    """The working gas (dry air by default), an ideal gas of constant heat capacities."""
+
+    part = "gas"
+    R: float = param(287.0, "J/(kg K)", "specific gas constant", gt=0)
+    kappa: float = param(1.4, "-", "ratio of specific heats c_p / c_v", gt=1, le=5 / 3)
+    mu: float = param(1.81e-5, "Pa s", "dynamic viscosity", gt=0)
+
+    @property
+    def c_v(self) -> float:
+        """Specific heat at constant volume, R / (kappa - 1), J/(kg K)."""
+        return self.R / (self.kappa - 1.0)
+
+    @property
+    def c_p(self) -> float:
+        """Specific heat at constant pressure, kappa R / (kappa - 1), J/(kg K)."""
+        return self.kappa * self.R / (self.kappa - 1.0)
+
+
+@dataclass(frozen=True)
+class Ambient(_Component):
+    """The surroundings: exhaust pressure and temperature."""
+
+    part = "ambient"
+    Pa: float = param(101325.0, "Pa", "ambient (exhaust) pressure, absolute", gt=0)
+    T: float = param(293.15, "K", "ambient temperature", gt=0)
+
+
+@dataclass(frozen=True)
+class Supply(_Component):
+    """The compressed-air supply at the valve's pressure port."""
+
+    part = "supply"
+    Ps: float = param(7.0e5, "Pa", "supply pressure, absolute (must exceed ambient)", gt=0)
+    T: float = param(293.15, "K", "supply air temperature", gt=0)
+
+
+@dataclass(frozen=True)
+class Cylinder(_Component):
+    """Double-acting cylinder: geometry and moving mass (eq. 1)."""
+
+    part = "cylinder"
+    D: float = param(0.032, "m", "bore (piston diameter)", gt=0)
+    d: float = param(0.012, "m", "rod diameter (must be below the bore)", ge=0)
+    L: float = param(0.200, "m", "stroke", gt=0)
+    V01: float = param(5.0e-6, "m^3", "dead volume of chamber 1 (cap side)", gt=0)
+    V02: float = param(5.0e-6, "m^3", "dead volume of chamber 2 (rod side)", gt=0)
+    M_p: float = param(0.3, "kg", "piston and rod mass", gt=0)
+
+    def _check(self) -> None:
+        if not self.d < self.D:
+            self._fail("d", f"must be below the bore cylinder.D = {self.D:g} m")
+
+    @property
+    def A1(self) -> float:
+        """Cap-side piston area, pi D^2 / 4, m^2."""
+        return math.pi * self.D**2 / 4.0
+
+    @property
+    def Ar(self) -> float:
+        """Rod cross-section, pi d^2 / 4, m^2."""
+        return math.pi * self.d**2 / 4.0
+
+    @property
+    def A2(self) -> float:
+        """Rod-side piston area, A1 - Ar, m^2."""
+        return self.A1 - self.Ar
+
+
+@dataclass(frozen=True)
+class Load(_Component):
+    """External load moved by the rod: a mass and a constant force opposing extension."""
+
+    part = "load"
+    M_L: float = param(2.0, "kg", "load mass", ge=0)
+    F_L: float = param(0.0, "N", "external force, positive opposing extension")
+
+
+@dataclass(frozen=True)
+class Friction(_Component):
+    """Stick-slip (Karnopp) friction of the piston and viscous damping (eq. 1, Fig. 3)."""
+
+    part = "friction"
+    F_stick: float = param(40.0, "N", "static (breakaway) friction force", ge=0)
+    F_slip: float = param(25.0, "N", "sliding (Coulomb) friction force", ge=0)
+    dV: float = param(1.0e-3, "m/s", "velocity band of sticking", gt=0)
+    beta: float = param(30.0, "N s/m", "viscous friction coefficient", ge=0)
+
+    def _check(self) -> None:
+        if self.F_stick < self.F_slip:
+            self._fail("F_stick", f"must be at least friction.F_slip = {self.F_slip:g} N")
+
+
+@dataclass(frozen=True)
+class Chambers(_Component):
+    """Chamber charging and discharging model (eq. 2 and the thermal model)."""
+
+    part = "chamber"
+    model: str = param(
+        "thermal", "-", "chamber model", choices=("thermal", "isothermal", "polytropic")
+    )
+    h: float = param(30.0, "W/(m^2 K)", "wall heat transfer coefficient (thermal model)", ge=0)
+    T_w: float = param(293.15, "K", "wall temperature", gt=0)
+    alpha_in: float = param(1.4, "-", "polytropic exponent of charging (polytropic)", ge=1)
+    alpha_out: float = param(1.0, "-", "polytropic exponent of discharging (polytropic)", ge=1)
+    alpha: float = param(1.2, "-", "polytropic exponent of piston motion (polytropic)", ge=1)
+
+
+@dataclass(frozen=True)
+class Valve(_Component):
+    """Proportional 5/3 valve: spool dynamics (eq. 7) and metering edges (eq. 8-11)."""
+
+    part = "valve"
+    n_h: int = param(6, "-", "number of circular ports per metering edge", ge=1, integer=True)
+    R_h: float = param(1.0e-3, "m", "port radius", gt=0)
+    p_w: float = param(1.05e-3, "m", "land position (> R_h: overlapped spool)", ge=0)
+    c_f: float = param(0.62, "-", "discharge coefficient", gt=0, le=1)
+    x_s_max: float = param(2.1e-3, "m", "spool stroke limit (mechanical stop)", gt=0)
+    M_s: float = param(0.02, "kg", "spool mass", gt=0)
+    k_s: float = param(5685.0, "N/m", "stiffness of each centring spring", gt=0)
+    c_s: float = param(21.1, "N s/m", "spool viscous damping", ge=0)
+    F_fs: float = param(0.5, "N", "spool Coulomb friction", ge=0)
+    dV_s: float = param(1.0e-3, "m/s", "spool velocity band of sticking", gt=0)
+    K_f: float = param(24.0, "N", "coil force at full command u = 1", ge=0)
+    b_lam: float = param(
+        0.999, "-", "pressure ratio above which orifice flow is linearised", gt=0.6, lt=1
+    )
+
+
+@dataclass(frozen=True)
+class Tube(_Component):
+    """The two equal tubes between the valve and the chambers (eq. 3-6)."""
+
+    part = "tube"
+    L_t: float = param(1.0, "m", "tube length (0: valve mounted on the cylinder)", ge=0, le=50)
+    D_t: float = param(4.0e-3, "m", "tube inner diameter", gt=0)
+    segments: int = param(2, "-", "transmission-line segments per tube", ge=2, le=64, integer=True)
+    wave_speed: str = param(
+        "isothermal", "-", "wave speed sqrt(R T) or sqrt(kappa R T)",
+        choices=("isothermal", "adiabatic"),
+    )
+    Re_lam: float = param(2300.0, "-", "Reynolds number where laminar flow ends", gt=0)
+    Re_turb: float = param(4000.0, "-", "Reynolds number where turbulent flow begins", gt=0)
+
+    def _check(self) -> None:
+        if self.Re_turb < self.Re_lam:
+            self._fail("Re_turb", f"must be at least tube.Re_lam = {self.Re_lam:g}")
+
+
+@dataclass(frozen=True)
+class Bridge(_Component):
+    """Normally closed 2/2 on/off valve between the two chambers."""
+
+    part = "bridge"
+    D_b: float = param(2.5e-3, "m", "orifice diameter", ge=0)
+    c_f: float = param(0.7, "-", "discharge coefficient", gt=0, le=1)
+    t_sw: float = param(2.0e-3, "s", "switching time (linear opening); 0: instant", ge=0)
+
+    @property
+    def A_b(self) -> float:
+        """Full orifice area, pi D_b^2 / 4, m^2."""
+        return math.pi * self.D_b**2 / 4.0
+
+
+COMPONENTS: dict[str, type] = {
+    "gas": Gas,
+    "ambient": Ambient,
+    "supply": Supply,
+    "cylinder": Cylinder,
+    "load": Load,
+    "friction": Friction,
+    "chamber": Chambers,
+    "valve": Valve,
+    "tube": Tube,
+    "bridge": Bridge,
+}
+
+
+@dataclass(frozen=True)
+class System:
+    """The whole system: one validated, immutable object per component.
+
+    ``System()`` is the reference system. Use :meth:`with_overrides` to change values.
+    """
+
+    gas: Gas = field(default_factory=Gas)
+    ambient: Ambient = field(default_factory=Ambient)
+    supply: Supply = field(default_factory=Supply)
+    cylinder: Cylinder = field(default_factory=Cylinder)
+    load: Load = field(default_factory=Load)
+    friction: Friction = field(default_factory=Friction)
+    chamber: Chambers = field(default_factory=Chambers)
+    valve: Valve = field(default_factory=Valve)
+    tube: Tube = field(default_factory=Tube)
+    bridge: Bridge = field(default_factory=Bridge)
+
+    def __post_init__(self) -> None:
+        for part, cls in COMPONENTS.items():
+            if not isinstance(getattr(self, part), cls):
+                raise ParameterError(f"{part}: must be a {cls.__name__}")
+        if not self.supply.Ps > self.ambient.Pa:
+            raise ParameterError(
+                f"supply.Ps = {self.supply.Ps:g} Pa: must exceed ambient.Pa = "
+                f"{self.ambient.Pa:g} Pa"
+            )
+
+    def with_overrides(self, overrides: dict[str, Any]) -> System:
+        """Return a new system with ``{"PART.NAME": value}`` overrides applied and validated."""
+        changes: dict[str, dict[str, Any]] = {}
+        for key, value in overrides.items():
+            part, name = split_key(key)
+            changes.setdefault(part, {})[name] = value
+        parts = {}
+        for part, kw in changes.items():
+            parts[part] = dataclasses.replace(getattr(self, part), **kw)
+        return dataclasses.replace(self, **parts)
+
+    def get(self, key: str) -> Any:
+        """Value of the parameter ``PART.NAME``."""
+        part, name = split_key(key)
+        return getattr(getattr(self, part), name)
+
+
+def split_key(key: str) -> tuple[str, str]:
+    """Split and check ``PART.NAME``; raise :class:`ParameterError` for an unknown one."""
+    if not isinstance(key, str) or key.count(".") != 1:
+        raise ParameterError(f"{key!r}: a parameter is named PART.NAME, e.g. cylinder.D")
+    part, name = key.split(".")
+    cls = COMPONENTS.get(part)
+    if cls is None:
+        raise ParameterError(
+            f"{key!r}: unknown part {part!r}; expected one of {', '.join(COMPONENTS)}"
+        )
+    names = [f.name for f in fields(cls)]
+    if name not in names:
+        raise ParameterError(
+            f"{key!r}: unknown parameter {name!r} of {part}; expected one of {', '.join(names)}"
+        )
+    return part, name
+
+
+def parameter_table() -> list[dict[str, Any]]:
+    """Every parameter: key, unit, default, valid range and description (for docs and CLI)."""
+    rows = []
+    for part, cls in COMPONENTS.items():
+        for f in fields(cls):
+            rows.append(
+                {
+                    "key": f"{part}.{f.name}",
+                    "unit": f.metadata["unit"],
+                    "default": f.default,
+                    "range": range_text(f.metadata),
+                    "doc": f.metadata["doc"],
+                }
+            )
+    return rows

@@ -1,0 +1,300 @@
+"""Scenarios: the initial state and a work cycle as a sequence of steps.
+
+A step sets the 5/3 valve command ``u`` (in [-1, 1]) and/or the bridge (open or closed),
+then holds them until it ends: after a ``duration``, or when its ``until`` condition holds
+(with a ``timeout`` for a condition that never comes). A step that leaves ``valve`` or
+``bridge`` unset keeps the previous command (both valves hold through a dwell).
+
+Conditions read ``SIGNAL OP VALUE``:
+
+- ``SIGNAL``: ``x`` (m), ``v`` (m/s), ``speed`` (``|v|``, m/s), ``P1``, ``P2``, ``dP``
+  (``P1 - P2``), all Pa, ``x_s`` (m);
+- ``OP``: ``>=`` or ``<=`` (ends the step as soon as it holds, at once if it already holds
+  when the step begins), ``falls_below`` or ``rises_above`` (ends the step when the signal
+  crosses the value, so a speed must first rise above it before it can fall below);
+- ``VALUE``: a number in SI units, a named reference (``extended`` = +L/2, ``retracted`` =
+  -L/2, ``mid`` = 0, ``supply`` = Ps, ``ambient`` = Pa) or a reference plus or minus a
+  number, e.g. ``x >= extended - 0.0005``.
+
+Steps carry a ``phase`` (``extend``, ``retract``, ``dwell`` or ``other``) from which the
+analysis reads stroke times and air per stroke.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+from .params import System
+
+SIGNALS = ("x", "v", "speed", "P1", "P2", "dP", "x_s")
+OPS = (">=", "<=", "falls_below", "rises_above")
+REFERENCES = ("extended", "retracted", "mid", "supply", "ambient")
+PHASES = ("extend", "retract", "dwell", "other")
+
+
+class ScenarioError(ValueError):
+    """A scenario that is malformed or impossible (names the field and the rule)."""
+
+
+def _number(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{what} = {value!r}: must be a number")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{what} = {value!r}: must be finite")
+    return float(value)
+
+
+_COND = re.compile(
+    r"^\s*(?P<signal>[A-Za-z_][A-Za-z0-9_]*)\s*(?P<op>>=|<=|falls_below|rises_above)\s*"
+    r"(?P<value>.+?)\s*$"
+)
+_VALUE = re.compile(
+    r"^(?:(?P<ref>[a-z]+)\s*(?:(?P<sign>[+-])\s*(?P<off>[0-9.eE+-]+))?|(?P<num>[-+]?[0-9.eE+-]+))$"
+)
+
+
+@dataclass(frozen=True)
+class Condition:
+    """``signal op (ref + offset)``: the event that ends a step."""
+
+    signal: str
+    op: str
+    offset: float
+    ref: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.signal not in SIGNALS:
+            raise ScenarioError(
+                f"condition signal {self.signal!r}: expected one of {', '.join(SIGNALS)}"
+            )
+        if self.op not in OPS:
+            raise ScenarioError(f"condition operator {self.op!r}: expected one of {', '.join(OPS)}")
+        if self.ref is not None and self.ref not in REFERENCES:
+            raise ScenarioError(
+                f"condition reference {self.ref!r}: expected one of {', '.join(REFERENCES)}"
+            )
+        object.__setattr__(self, "offset", _number(self.offset, "condition value"))
+
+    @classmethod
+    def parse(cls, text: str) -> Condition:
+        """Parse ``"x >= extended - 0.0005"`` and the like."""
+        if not isinstance(text, str):
+            raise ScenarioError(f"condition {text!r}: must be a string like 'x >= 0.05'")
+        m = _COND.match(text)
+        if not m:
+            raise ScenarioError(
+                f"condition {text!r}: expected 'SIGNAL OP VALUE', OP one of {', '.join(OPS)}"
+            )
+        vm = _VALUE.match(m["value"])
+        if not vm:
+            raise ScenarioError(f"condition {text!r}: cannot read the value {m['value']!r}")
+        try:
+            if vm["num"] is not None:
+                return cls(m["signal"], m["op"], float(vm["num"]))
+            off = float(vm["off"]) if vm["off"] else 0.0
+            if vm["sign"] == "-":
+                off = -off
+            return cls(m["signal"], m["op"], off, vm["ref"])
+        except ValueError as exc:
+            if isinstance(exc, ScenarioError):
+                raise
+            raise ScenarioError(f"condition {text!r}: cannot read the value") from None
+
+    def threshold(self, system: System) -> float:
+        """The condition's value in SI units for a given system."""
+        base = {
+            None: 0.0,
+            "extended": 0.5 * system.cylinder.L,
+            "retracted": -0.5 * system.cylinder.L,
+            "mid": 0.0,
+            "supply": system.supply.Ps,
+            "ambient": system.ambient.Pa,
+        }[self.ref]
+        return base + self.offset
+
+    def __str__(self) -> str:
+        if self.ref is None:
+            return f"{self.signal} {self.op} {self.offset:g}"
+        if self.offset == 0.0:
+            return f"{self.signal} {self.op} {self.ref}"
+        sign = "+" if self.offset > 0 else "-"
+        return f"{self.signal} {self.op} {self.ref} {sign} {abs(self.offset):g}"
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a work cycle: commands, then a way to end."""
+
+    name: str
+    phase: str = "other"
+    valve: float | None = None
+    bridge: bool | None = None
+    duration: float | None = None
+    until: Condition | None = None
+    timeout: float = 10.0
+
+    def __post_init__(self) -> None:
+        what = f"step {self.name!r}"
+        if not isinstance(self.name, str) or not self.name:
+            raise ScenarioError(f"step name {self.name!r}: must be a non-empty string")
+        if self.phase not in PHASES:
+            raise ScenarioError(f"{what}: phase {self.phase!r}, expected one of {', '.join(PHASES)}")
+        if self.valve is not None:
+            u = _number(self.valve, f"{what}: valve")
+            if not -1.0 <= u <= 1.0:
+                raise ScenarioError(f"{what}: valve = {u:g}: the command must lie in [-1, 1]")
+            object.__setattr__(self, "valve", u)
+        if self.bridge is not None and not isinstance(self.bridge, bool):
+            raise ScenarioError(f"{what}: bridge = {self.bridge!r}: must be true or false")
+        if isinstance(self.until, str):
+            object.__setattr__(self, "until", Condition.parse(self.until))
+        if (self.duration is None) == (self.until is None):
+            raise ScenarioError(f"{what}: give exactly one of 'duration' and 'until'")
+        if self.duration is not None:
+            dur = _number(self.duration, f"{what}: duration")
+            if dur < 0.0:
+                raise ScenarioError(f"{what}: duration = {dur:g} s: must be >= 0")
+            object.__setattr__(self, "duration", dur)
+        tmo = _number(self.timeout, f"{what}: timeout")
+        if not tmo > 0.0:
+            raise ScenarioError(f"{what}: timeout = {tmo:g} s: must be > 0")
+        object.__setattr__(self, "timeout", tmo)
+
+
+_POSITIONS = {"retracted", "extended", "mid"}
+_PRESSURES = {"ambient", "supply"}
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial state. Positions may be named (``retracted``, ``extended``, ``mid``) and
+    pressures too (``ambient``, ``supply``); ``T1``/``T2`` default to the wall temperature."""
+
+    x: float | str = "retracted"
+    v: float = 0.0
+    P1: float | str = "ambient"
+    P2: float | str = "supply"
+    T1: float | None = None
+    T2: float | None = None
+    x_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.x, str):
+            if self.x not in _POSITIONS:
+                raise ScenarioError(
+                    f"initial.x = {self.x!r}: expected a number (m) or one of "
+                    f"{', '.join(sorted(_POSITIONS))}"
+                )
+        else:
+            object.__setattr__(self, "x", _number(self.x, "initial.x"))
+        for name in ("P1", "P2"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                if value not in _PRESSURES:
+                    raise ScenarioError(
+                        f"initial.{name} = {value!r}: expected a number (Pa) or one of "
+                        "ambient, supply"
+                    )
+            else:
+                p = _number(value, f"initial.{name}")
+                if not p > 0.0:
+                    raise ScenarioError(f"initial.{name} = {p:g} Pa: must be > 0 (absolute)")
+                object.__setattr__(self, name, p)
+        for name in ("T1", "T2"):
+            value = getattr(self, name)
+            if value is not None:
+                T = _number(value, f"initial.{name}")
+                if not T > 0.0:
+                    raise ScenarioError(f"initial.{name} = {T:g} K: must be > 0")
+                object.__setattr__(self, name, T)
+        object.__setattr__(self, "v", _number(self.v, "initial.v"))
+        object.__setattr__(self, "x_s", _number(self.x_s, "initial.x_s"))
+
+    def resolve(self, system: System) -> dict[str, float]:
+        """The initial state in SI numbers for ``system``; checks it lies within the stops."""
+        L = system.cylinder.L
+        x = {"retracted": -0.5 * L, "extended": 0.5 * L, "mid": 0.0}.get(self.x, self.x)
+        if not -0.5 * L <= x <= 0.5 * L:  # type: ignore[operator]
+            raise ScenarioError(
+                f"initial.x = {x:g} m: must lie within the stroke [{-0.5 * L:g}, {0.5 * L:g}] m"
+            )
+        xs_max = system.valve.x_s_max
+        if not -xs_max <= self.x_s <= xs_max:
+            raise ScenarioError(
+                f"initial.x_s = {self.x_s:g} m: must lie within [-{xs_max:g}, {xs_max:g}] m"
+            )
+        named = {"ambient": system.ambient.Pa, "supply": system.supply.Ps}
+        T_w = system.chamber.T_w
+        return {
+            "x": float(x),  # type: ignore[arg-type]
+            "v": self.v,
+            "P1": float(named.get(self.P1, self.P1)),  # type: ignore[arg-type]
+            "P2": float(named.get(self.P2, self.P2)),  # type: ignore[arg-type]
+            "T1": T_w if self.T1 is None else self.T1,
+            "T2": T_w if self.T2 is None else self.T2,
+            "x_s": self.x_s,
+        }
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """An initial state, an optional locked piston and the steps of the task."""
+
+    name: str
+    steps: tuple[Step, ...]
+    initial: Initial = field(default_factory=Initial)
+    locked: bool = False
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ScenarioError(f"scenario name {self.name!r}: must be a non-empty string")
+        steps = tuple(self.steps)
+        if not steps:
+            raise ScenarioError(f"scenario {self.name!r}: needs at least one step")
+        for s in steps:
+            if not isinstance(s, Step):
+                raise ScenarioError(f"scenario {self.name!r}: steps must be Step objects")
+        object.__setattr__(self, "steps", steps)
+        if not isinstance(self.locked, bool):
+            raise ScenarioError(f"locked = {self.locked!r}: must be true or false")
+
+    @property
+    def bridges(self) -> bool:
+        """Whether any step opens the bridge."""
+        return any(s.bridge for s in self.steps)
+
+
+STROKE_END = 0.5e-3
+"""A stroke ends when the piston is within 0.5 mm of its end (REFERENCE_SYSTEM.md)."""
+
+
+def reference_task(bridging: bool = False, dwell: float = 0.5) -> Scenario:
+    """The reference task: extend, dwell, retract, dwell; optionally a bridging phase.
+
+    With ``bridging``, the extension begins with the 5/3 valve closed and the bridge open
+    until the piston passes mid-stroke; then the bridge closes and the valve opens fully.
+    The task starts at the retracted end in the state a retraction and its dwell leave
+    behind: chamber 1 at ambient, chamber 2 at supply pressure, spool centred.
+    """
+    steps: list[Step] = []
+    if bridging:
+        steps.append(Step("bridge", "extend", valve=0.0, bridge=True, until="x >= mid",
+                          timeout=5.0))
+    steps += [
+        Step("extend", "extend", valve=1.0, bridge=False,
+             until=f"x >= extended - {STROKE_END}", timeout=5.0),
+        Step("dwell-extended", "dwell", duration=dwell),
+        Step("retract", "retract", valve=-1.0, bridge=False,
+             until=f"x <= retracted + {STROKE_END}", timeout=5.0),
+        Step("dwell-retracted", "dwell", duration=dwell),
+    ]
+    name = "reference-bridging" if bridging else "reference"
+    text = ("extend (bridging to mid-stroke), dwell 0.5 s, retract, dwell 0.5 s" if bridging
+            else "extend, dwell 0.5 s, retract, dwell 0.5 s")
+    return Scenario(name, tuple(steps), Initial(), description=text)
+
+
+BUILTIN = {"reference": lambda: reference_task(False), "reference-bridging": lambda: reference_task(True)}

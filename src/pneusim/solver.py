@@ -1,0 +1,447 @@
+"""Integration of the assembled hybrid system across every discontinuity.
+
+The plant is smooth between switches; every switch is located and the integration is
+restarted there with the new discrete state:
+
+- the piston's and the spool's stick-slip modes and their stops (:mod:`pneusim.friction`),
+  found as up-crossings of event functions and located on the solver's dense output;
+- a step's ``until`` condition, likewise; a step's duration, its timeout and the end of the
+  bridge's opening ramp, as the integrator's end time;
+- valve and bridge commands, which change only at step boundaries.
+
+The transport delay of the tubes reads the waves of the accepted past from a
+:class:`~pneusim.tubes.WaveHistory`; every step is at most one segment delay long, so no
+stage of any step can ask for a value not yet computed.
+
+The integrator is one of scipy's (``Radau`` by default; ``BDF``, ``LSODA`` and the explicit
+``RK45``/``DOP853`` for comparison). A failed step, a non-finite or non-physical state, or
+more than ``max_steps`` steps end the run with :class:`SimulationError`, naming the time
+and the state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import integrate, optimize
+from scipy.sparse import lil_matrix
+
+from . import bridging_valve, friction, system as sysm
+from .params import ParameterError, System
+from .scenario import Condition, Scenario, Step
+from .system import (
+    D_BCMD,
+    D_BSTART,
+    D_PMODE,
+    D_PS,
+    D_SMODE,
+    D_SS,
+    D_TCMD,
+    D_U,
+    I_P1,
+    I_P2,
+    I_T1,
+    I_T2,
+    I_V,
+    I_VS,
+    I_X,
+    I_XS,
+    ND,
+    NO,
+    NY,
+    Constants,
+)
+from .tubes import WaveHistory
+
+METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853")
+
+
+class SimulationError(RuntimeError):
+    """The integration could not go on; the message names the time and the state."""
+
+    def __init__(self, reason: str, t: float, y: np.ndarray | None = None) -> None:
+        self.t = t
+        self.y = None if y is None else np.array(y)
+        text = f"simulation failed at t = {t:.6g} s: {reason}"
+        if y is not None:
+            names = ("x", "v", "x_s", "v_s", "P1", "T1", "P2", "T2")
+            text += "; state " + ", ".join(f"{n}={y[i]:.6g}" for i, n in enumerate(names))
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How to integrate: method, tolerances, step limits and the output grid."""
+
+    method: str = "Radau"
+    rtol: float = 1e-6
+    max_step: float = 1e-3
+    dt_out: float = 1e-3
+    max_steps: int = 2_000_000
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ParameterError(
+                f"solver.method = {self.method!r}: must be one of {', '.join(METHODS)}"
+            )
+        for name in ("rtol", "max_step", "dt_out"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"solver.{name} = {value!r}: must be a number")
+            if not (math.isfinite(value) and value > 0):
+                raise ParameterError(f"solver.{name} = {value!r}: must be > 0 and finite")
+            object.__setattr__(self, name, float(value))
+        if not self.rtol < 0.1:
+            raise ParameterError(f"solver.rtol = {self.rtol:g}: must be < 0.1")
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) \
+                or self.max_steps < 1:
+            raise ParameterError(f"solver.max_steps = {self.max_steps!r}: must be an integer >= 1")
+
+
+def state_scales(k: Constants) -> np.ndarray:
+    """Typical magnitude of each state, for the absolute tolerance ``atol = rtol * scale``."""
+    m_ref = k.Ps * (k.V01 + k.V02 + k.A1 * k.L) / (k.R * k.T_w)
+    s = np.empty(NY)
+    s[I_X] = k.L
+    s[I_V] = 0.1
+    s[I_XS] = k.x_s_max
+    s[I_VS] = 0.1
+    s[I_P1] = s[I_P2] = k.Ps
+    s[I_T1] = s[I_T2] = k.T_w
+    s[8:15] = m_ref
+    s[15:17] = m_ref * k.R * k.T_w
+    return s
+
+
+def _jac_sparsity() -> lil_matrix:
+    """Structure of the Jacobian: the quadratures (rows 8-16) feed nothing back."""
+    sp = lil_matrix((NY, NY))
+    sp[:, :8] = 1
+    return sp
+
+
+@dataclass
+class StepRecord:
+    """What happened in one step of the scenario."""
+
+    index: int
+    name: str
+    phase: str
+    t_start: float
+    t_end: float
+    ended_by: str
+    y_start: np.ndarray
+    y_end: np.ndarray
+
+
+class _Run:
+    """One simulation: the state, the history, the recorded output."""
+
+    def __init__(self, system: System, scenario: Scenario, options: SolverOptions) -> None:
+        self.system = system
+        self.scenario = scenario
+        self.opt = options
+        self.k = sysm.build_constants(system)
+        k = self.k
+        init = scenario.initial.resolve(system)
+        y = np.zeros(NY)
+        y[I_X] = init["x"]
+        y[I_V] = 0.0 if scenario.locked else init["v"]
+        y[I_XS] = init["x_s"]
+        y[I_P1] = init["P1"]
+        y[I_P2] = init["P2"]
+        y[I_T1] = init["T1"] if k.model == 0 else k.T_w
+        y[I_T2] = init["T2"] if k.model == 0 else k.T_w
+        self.y0 = y.copy()
+        self.y = y
+        d = np.zeros(ND)
+        if scenario.locked:
+            d[D_PMODE] = friction.LOCKED
+        elif abs(y[I_V]) >= k.dV:
+            d[D_PMODE] = friction.SLIP
+            d[D_PS] = math.copysign(1.0, y[I_V])
+        elif y[I_V] != 0.0:
+            d[D_PMODE] = friction.BAND
+            d[D_PS] = math.copysign(1.0, y[I_V])
+        d[D_SMODE] = friction.HELD
+        self.d = d
+        self.t = 0.0
+        self.hist = WaveHistory(0.0, sysm.initial_waves(k, y[I_P1], y[I_P2])) \
+            if k.has_tube else None
+        self.max_step = options.max_step
+        if k.has_tube:
+            self.max_step = min(self.max_step, k.tau)
+        self.atol = options.rtol * state_scales(k)
+        self.n_steps = 0
+        self.h_last = 1e-5
+        self._dy = np.zeros(NY)
+        self._out = np.zeros(NO)
+        self._w = np.zeros(sysm.n_waves(k))
+        self.rows_t: list[float] = []
+        self.rows_y: list[np.ndarray] = []
+        self.rows_o: list[np.ndarray] = []
+        self.rows_d: list[np.ndarray] = []
+        self.rows_step: list[int] = []
+        self.n_out = 1
+        self.step_index = 0
+        self.steps: list[StepRecord] = []
+        self.n_events = 0
+        self.cond: tuple[int, float, float] | None = None
+
+    # --- model calls -----------------------------------------------------------------
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        dy = np.empty(NY)
+        sysm.evaluate(t, y, self.k, self.d, self.hist, dy, self._out)
+        return dy
+
+    def outputs(self, t: float, y: np.ndarray) -> np.ndarray:
+        out = np.empty(NO)
+        sysm.evaluate(t, y, self.k, self.d, self.hist, self._dy, out)
+        return out
+
+    def store_waves(self, t: float, y: np.ndarray) -> None:
+        if self.hist is None:
+            return
+        out = self.outputs(t, y)
+        sysm.emitted_waves(t, y, self.k, self.d, self.hist, out, self._w)
+        self.hist.append(t, self._w)
+
+    def events(self, y: np.ndarray) -> np.ndarray:
+        g = [friction.INACTIVE] * (2 * friction.N_EVENTS + 1)
+        sysm.body_events(y, self.k, self.d, g)
+        g[-1] = self.condition_value(y)
+        return np.array(g)
+
+    def condition_value(self, y: np.ndarray) -> float:
+        if self.cond is None:
+            return friction.INACTIVE
+        signal, sign, threshold = self.cond
+        return sign * (signal_value(signal, y, self.d) - threshold)
+
+    # --- recording ---------------------------------------------------------------------
+    def record(self, t: float, y: np.ndarray) -> None:
+        self.rows_t.append(t)
+        self.rows_y.append(np.array(y))
+        self.rows_o.append(self.outputs(t, y))
+        self.rows_d.append(self.d.copy())
+        self.rows_step.append(self.step_index)
+
+    def record_span(self, t_a: float, t_b: float, dense) -> None:
+        """Record the output grid points in ``(t_a, t_b]``."""
+        while self.n_out * self.opt.dt_out <= t_b:
+            tg = self.n_out * self.opt.dt_out
+            if tg > t_a:
+                self.record(tg, dense(tg))
+            self.n_out += 1
+
+    # --- checks ------------------------------------------------------------------------
+    def check(self, t: float, y: np.ndarray) -> None:
+        if not np.all(np.isfinite(y)):
+            raise SimulationError("the state is not finite", t, y)
+        if y[I_P1] <= 0 or y[I_P2] <= 0:
+            raise SimulationError("a chamber pressure fell to zero or below", t, y)
+        if y[I_T1] <= 0 or y[I_T2] <= 0:
+            raise SimulationError("a chamber temperature fell to zero or below", t, y)
+
+    # --- discrete transitions ----------------------------------------------------------
+    def settle(self, y: np.ndarray) -> None:
+        """Let held bodies break away at once where the forces say so."""
+        k, d = self.k, self.d
+        if int(d[D_PMODE]) == friction.HELD:
+            F = sysm.cylinder.net_force(y[I_P1], y[I_P2], 0.0, k.Pa, k.A1, k.A2, k.Ar, k.beta,
+                                        k.F_L)
+            d[D_PMODE], d[D_PS] = friction.settle(friction.HELD, d[D_PS], y[I_X], F,
+                                                  -0.5 * k.L, 0.5 * k.L, k.F_stick)
+        if int(d[D_SMODE]) == friction.HELD:
+            F = sysm.control_valve.spool_force(y[I_XS], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
+            d[D_SMODE], d[D_SS] = friction.settle(friction.HELD, d[D_SS], y[I_XS], F,
+                                                  -k.x_s_max, k.x_s_max, k.F_fs)
+
+    def apply_body_event(self, ie: int, y: np.ndarray) -> None:
+        k, d = self.k, self.d
+        spool = ie >= friction.N_EVENTS
+        ev = ie - friction.N_EVENTS if spool else ie
+        im, isg = (D_SMODE, D_SS) if spool else (D_PMODE, D_PS)
+        ix, iv = (I_XS, I_VS) if spool else (I_X, I_V)
+        lim = k.x_s_max if spool else 0.5 * k.L
+        F_stick = k.F_fs if spool else k.F_stick
+        dV = k.dV_s if spool else k.dV
+        mode = int(d[im])
+        if spool:
+            F = sysm.control_valve.spool_force(y[ix], y[iv], d[D_U], k.k_s, k.c_s, k.K_f)
+        else:
+            F = sysm.cylinder.net_force(y[I_P1], y[I_P2], y[iv], k.Pa, k.A1, k.A2, k.Ar,
+                                        k.beta, k.F_L)
+        new_mode, s, stop = friction.transition(mode, d[isg], ev, y[iv], F, F_stick)
+        if stop:
+            y[iv] = 0.0
+        if ev == 3 and mode != friction.HELD:
+            y[ix] = lim
+        elif ev == 4 and mode != friction.HELD:
+            y[ix] = -lim
+        elif new_mode == friction.SLIP and mode == friction.BAND:
+            y[iv] = math.copysign(dV, y[iv])
+        d[im] = new_mode
+        d[isg] = s
+
+    # --- integration -------------------------------------------------------------------
+    def make_solver(self, t: float, y: np.ndarray, t_bound: float):
+        cls = getattr(integrate, self.opt.method)
+        first = min(self.max_step, self.h_last, 0.5 * (t_bound - t))
+        kw = {"rtol": self.opt.rtol, "atol": self.atol, "max_step": self.max_step,
+              "first_step": first}
+        if self.opt.method in ("Radau", "BDF"):
+            kw["jac_sparsity"] = _jac_sparsity()
+        return cls(self.rhs, t, y, t_bound, **kw)
+
+    def integrate_to(self, t_end: float) -> str:
+        """Integrate until ``t_end`` or the step's condition; returns what ended it."""
+        k = self.k
+        same_time_events = 0
+        while self.t < t_end:
+            t_bound = t_end
+            ramp = bridging_valve.ramp_end(self.d[D_TCMD], self.d[D_BCMD], self.d[D_BSTART],
+                                           k.t_sw)
+            if self.t < ramp < t_bound:
+                t_bound = ramp
+            solver = self.make_solver(self.t, self.y, t_bound)
+            g_old = self.events(self.y)
+            t_old = self.t
+            while True:
+                self.n_steps += 1
+                if self.n_steps > self.opt.max_steps:
+                    raise SimulationError(
+                        f"more than {self.opt.max_steps} integration steps", solver.t, solver.y
+                    )
+                try:
+                    message = solver.step()
+                except (RuntimeError, ValueError, ZeroDivisionError, OverflowError) as exc:
+                    raise SimulationError(str(exc), solver.t, solver.y) from exc
+                if solver.status == "failed":
+                    raise SimulationError(f"the integrator failed ({message})", solver.t,
+                                          solver.y)
+                t_new = solver.t
+                y_new = solver.y
+                if solver.step_size is not None and solver.step_size > 0:
+                    self.h_last = solver.step_size
+                self.check(t_new, y_new)
+                dense = solver.dense_output()
+                g_new = self.events(y_new)
+                hit = np.nonzero((g_old < 0.0) & (g_new >= 0.0))[0]
+                if hit.size:
+                    te, ie = self.locate(dense, hit, t_old, t_new)
+                    ye = np.array(dense(te))
+                    self.check(te, ye)
+                    self.record_span(t_old, te, dense)
+                    self.store_waves(te, ye)
+                    same_time_events = same_time_events + 1 if te - self.t < 1e-12 else 0
+                    if same_time_events > 50:
+                        raise SimulationError("switching without end (chattering)", te, ye)
+                    self.t = te
+                    self.y = ye
+                    self.n_events += 1
+                    if ie == 2 * friction.N_EVENTS:
+                        return "condition"
+                    self.apply_body_event(int(ie), self.y)
+                    self.settle(self.y)
+                    break
+                self.record_span(t_old, t_new, dense)
+                self.store_waves(t_new, y_new)
+                g_old = g_new
+                t_old = t_new
+                if solver.status == "finished":
+                    self.t = t_new
+                    self.y = np.array(y_new)
+                    break
+        return "time"
+
+    def locate(self, dense, hit: np.ndarray, t_a: float, t_b: float) -> tuple[float, int]:
+        """Earliest zero crossing among the events ``hit`` in ``[t_a, t_b]``."""
+        best_t, best_i = t_b, int(hit[0])
+        for i in hit:
+            def g(t: float, i: int = int(i)) -> float:
+                return self.events(dense(t))[i]
+            ga = g(t_a)
+            if ga >= 0.0:
+                te = t_a
+            else:
+                te = optimize.brentq(g, t_a, t_b, xtol=1e-13, rtol=4 * np.finfo(float).eps)
+                # Take the right end of the bracket so the event has fired.
+                if g(te) < 0.0:
+                    te = min(t_b, te + 1e-13)
+            if te < best_t:
+                best_t, best_i = te, int(i)
+        return best_t, best_i
+
+    def run(self) -> None:
+        k = self.k
+        self.record(0.0, self.y)
+        for index, step in enumerate(self.scenario.steps):
+            self.step_index = index
+            self.begin_step(step)
+            y_start = self.y.copy()
+            t_start = self.t
+            ended_by = "duration"
+            if step.until is not None:
+                self.cond = compile_condition(step.until, self.system)
+                if step.until.op in (">=", "<=") and self.condition_value(self.y) >= 0.0:
+                    ended_by = "condition"
+                else:
+                    how = self.integrate_to(t_start + step.timeout)
+                    ended_by = "condition" if how == "condition" else "timeout"
+                self.cond = None
+            else:
+                self.integrate_to(t_start + step.duration)  # type: ignore[operator]
+            if not self.rows_t or self.rows_t[-1] < self.t:
+                self.record(self.t, self.y)
+            self.steps.append(StepRecord(index, step.name, step.phase, t_start, self.t,
+                                         ended_by, y_start, self.y.copy()))
+        del k
+
+    def begin_step(self, step: Step) -> None:
+        d = self.d
+        if step.valve is not None:
+            d[D_U] = step.valve
+        if step.bridge is not None:
+            b_now = sysm.bridge_opening(self.t, d, self.k)
+            d[D_BSTART] = b_now
+            d[D_TCMD] = self.t
+            d[D_BCMD] = 1.0 if step.bridge else 0.0
+        self.settle(self.y)
+
+
+SIGNAL_INDEX = {"x": 0, "v": 1, "speed": 2, "P1": 3, "P2": 4, "dP": 5, "x_s": 6}
+
+
+def signal_value(signal: int, y: np.ndarray, d: np.ndarray) -> float:
+    """Value of a condition signal (index into :data:`SIGNAL_INDEX`) in state ``y``."""
+    held = int(d[D_PMODE]) in (friction.HELD, friction.LOCKED)
+    v = 0.0 if held else y[I_V]
+    if signal == 0:
+        return y[I_X]
+    if signal == 1:
+        return v
+    if signal == 2:
+        return abs(v)
+    if signal == 3:
+        return y[I_P1]
+    if signal == 4:
+        return y[I_P2]
+    if signal == 5:
+        return y[I_P1] - y[I_P2]
+    return y[I_XS]
+
+
+def compile_condition(cond: Condition, system: System) -> tuple[int, float, float]:
+    """``(signal index, sign, threshold)``: the event function is ``sign (s - threshold)``."""
+    sign = 1.0 if cond.op in (">=", "rises_above") else -1.0
+    return SIGNAL_INDEX[cond.signal], sign, cond.threshold(system)
+
+
+def integrate_scenario(system: System, scenario: Scenario, options: SolverOptions) -> _Run:
+    """Run a scenario on a system and return the finished run (used by :mod:`analysis`)."""
+    run = _Run(system, scenario, options)
+    run.run()
+    return run

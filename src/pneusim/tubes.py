@@ -1,0 +1,239 @@
+"""Tubes between the valve and the chambers: eq. (3)-(6) as a transmission line.
+
+Each tube is a transmission-line model (TLM): ``N`` lossless segments of delay
+``tau = L_t / (N c)`` and characteristic impedance ``Z_c = c / A_t`` (Pa per kg/s), joined
+by lumped resistances. At every end of a segment the pressure ``p`` and the mass flow ``q``
+*into* the segment obey ``p = c_arr + Z_c q``, where ``c_arr(t)`` is the wave that left the
+segment's other end ``tau`` earlier; the wave an end sends is ``w = p + Z_c q``.
+
+- Wave speed ``c``: ``sqrt(R T_w)`` (isothermal, the default: a thin tube's air follows its
+  wall temperature, and only this speed makes the line store ``p V_t / (R T_w)`` of air) or
+  ``sqrt(kappa R T_w)`` (adiabatic, the seed's speed of sound; the line then stores only
+  ``1 / kappa`` of that air). At 293.15 K: 290 m/s (3.4 ms per metre) or 343 m/s (2.9 ms).
+- Resistance, eq. (4): ``dP = R_t u L_t`` with ``u = q / (rho A_t)`` gives a lumped
+  resistance ``R_t L_t R T / (P A_t)`` at mean pressure ``P``. Laminar, eq. (5):
+  ``R_t = 32 mu / D_t^2``; turbulent, eq. (6) derived from Blasius' ``f = 0.316 Re^(-1/4)``:
+  ``R_t = 0.158 mu Re^(3/4) / D_t^2`` (the seed's ``Re^(-1/4)`` is a typo); linear blend in
+  ``Re = 4 q / (pi D_t mu)`` between ``Re_lam`` and ``Re_turb``.
+- The whole line's resistance is split equally among its ``N - 1`` junctions, each
+  evaluated at the local mean pressure. In steady flow the segments drop nothing and the
+  junctions together drop eq. (4)-(6); a wave front passing a junction keeps
+  ``1 / (1 + r / (2 Z_c))`` of itself, so the front reaching the far end is attenuated by
+  ``(1 + R_l / (2 (N - 1) Z_c))^-(N-1)``, which tends to the seed's eq. (3),
+  ``exp(-R_t R T L_t / (2 P c))`` (with the ``T`` the seed drops), and agrees with it to
+  first order for every ``N``.
+- A linear line knows no sonic limit: the flow a line end delivers is capped at Mach 1,
+  ``|q| <= c_arr / (2 Z_c)``, so that no wave leaving it is negative.
+- The line holds air: what enters it leaves it or stays in it (its content is the integral
+  of its end flows). It starts at rest at the pressure of the chamber it feeds.
+
+Wave layout of one tube with ``N`` segments (index ``k`` from the valve end): ``w[k]`` is
+the wave segment ``k`` sends towards the chamber from its valve-side end, ``w[N + k]`` the
+wave it sends towards the valve from its chamber-side end.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .orifice import signed_flow
+
+
+def wave_speed(R: float, T: float, kappa: float, adiabatic: bool) -> float:
+    """Wave speed in the tube, ``sqrt(R T)`` or ``sqrt(kappa R T)``, m/s."""
+    return math.sqrt((kappa if adiabatic else 1.0) * R * T)
+
+
+def reynolds(q: float, D_t: float, mu: float) -> float:
+    """Reynolds number of a mass flow ``q`` (kg/s) in a tube of bore ``D_t``, ``4|q|/(pi D mu)``."""
+    return 4.0 * abs(q) / (math.pi * D_t * mu)
+
+
+def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
+                           Re_turb: float) -> float:
+    """Flow resistance ``R_t`` of eq. (4)-(6), Pa s / m^2.
+
+    Laminar (``Re <= Re_lam``): ``32 mu / D^2``; turbulent (``Re >= Re_turb``):
+    ``0.158 mu Re^(3/4) / D^2``; linear in ``Re`` in between.
+    """
+    lam = 32.0 * mu / (D_t * D_t)
+    if Re <= Re_lam:
+        return lam
+    if Re >= Re_turb:
+        return 0.158 * mu * Re**0.75 / (D_t * D_t)
+    turb = 0.158 * mu * Re_turb**0.75 / (D_t * D_t)
+    return lam + (turb - lam) * (Re - Re_lam) / (Re_turb - Re_lam)
+
+
+def line_resistance(R_t: float, L_t: float, R: float, T: float, P: float, A_t: float) -> float:
+    """Lumped resistance of a whole line at mean pressure ``P``, ``R_t L_t R T / (P A_t)``.
+
+    Pa per kg/s: the steady pressure drop of eq. (4) per unit mass flow.
+    """
+    return R_t * L_t * R * T / (P * A_t)
+
+
+def attenuation(R_t: float, R: float, T: float, L_t: float, P: float, c: float) -> float:
+    """Seed's eq. (3) attenuation of a wave front, ``exp(-R_t R T L_t / (2 P c))``, -."""
+    return math.exp(-R_t * R * T * L_t / (2.0 * P * c))
+
+
+def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_t: float,
+                  D_t: float, A_t: float, mu: float, R: float, T: float, Re_lam: float,
+                  Re_turb: float) -> float:
+    """Mass flow through a junction between two segments, towards the chamber, kg/s.
+
+    Solves ``j (2 Z_c + r(j)) = c_left - c_right``, ``r`` being this junction's share of the
+    line resistance at the local mean pressure ``(c_left + c_right) / 2``; Newton's method
+    from the laminar solution, which bounds the root from above (``r`` grows with ``|j|``).
+    The flow a segment delivers is capped at Mach 1.
+    """
+    dc = c_left - c_right
+    if dc == 0.0:
+        return 0.0
+    P = max(0.5 * (c_left + c_right), 1.0)
+    scale = L_t * R * T / (P * A_t * n_junctions)
+    mag = abs(dc)
+    j = mag / (2.0 * Zc + scale * resistance_coefficient(0.0, mu, D_t, Re_lam, Re_turb))
+    for _ in range(50):
+        Re = reynolds(j, D_t, mu)
+        r = scale * resistance_coefficient(Re, mu, D_t, Re_lam, Re_turb)
+        dRe = 1e-6 * Re + 1e-9
+        dr = scale * (resistance_coefficient(Re + dRe, mu, D_t, Re_lam, Re_turb)
+                      - resistance_coefficient(Re, mu, D_t, Re_lam, Re_turb)) / dRe
+        g = j * (2.0 * Zc + r) - mag
+        dg = 2.0 * Zc + r + j * dr * 4.0 / (math.pi * D_t * mu)
+        step = g / dg
+        j -= step
+        if abs(step) <= 1e-13 * j:
+            break
+    cap = (c_left if dc > 0.0 else c_right) / (2.0 * Zc)
+    j = min(j, cap)
+    return j if dc > 0.0 else -j
+
+
+def chamber_end_flow(c_arr: float, P: float, Zc: float) -> float:
+    """Mass flow a line delivers into the chamber it feeds (negative: out of it), kg/s.
+
+    ``(c_arr - P) / Z_c``, capped at Mach 1, ``c_arr / (2 Z_c)``.
+    """
+    q = (c_arr - P) / Zc
+    cap = c_arr / (2.0 * Zc)
+    return q if q < cap else cap
+
+
+def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: float, Ps: float,
+                   Ts: float, Pa: float, Ta: float, T_line: float, kappa: float, C1: float,
+                   C2: float, p_cr: float, b_lam: float) -> tuple[float, float, float]:
+    """Pressure at the valve end of a line and the flows through the valve's two edges.
+
+    Solves ``p = c_arr + Z_c q(p)`` with ``q(p) = q_sup(p) - q_ex(p)`` the flow into the
+    line, ``q_sup`` from the supply through the supply edge (area ``A_sup``) and ``q_ex`` to
+    the exhaust through the exhaust edge (``A_ex``), eq. (8) for each. ``f(p) = c_arr + Z_c
+    q(p) - p`` falls strictly with ``p`` and changes sign on ``[c_arr / 2, max(Ps, c_arr)]``;
+    the root is found by the Illinois (modified regula falsi) method. When the line would
+    deliver more than Mach 1 allows, the exhaust edge passes what the line delivers.
+
+    Returns ``(p, q_sup, q_ex)`` in Pa, kg/s, kg/s.
+    """
+    if A_sup <= 0.0 and A_ex <= 0.0:
+        return c_arr, 0.0, 0.0
+    cap = -c_arr / (2.0 * Zc)
+
+    def f(p: float) -> float:
+        q = (signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
+             - signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam))
+        return c_arr + Zc * (q if q > cap else cap) - p
+
+    a = 0.5 * c_arr
+    b = Ps if Ps > c_arr else c_arr
+    fa = f(a)
+    fb = f(b)
+    if fa <= 0.0:
+        p = a
+    elif fb >= 0.0:
+        p = b
+    else:
+        side = 0
+        p = a
+        for _ in range(200):
+            p = (a * fb - b * fa) / (fb - fa)
+            fp = f(p)
+            if fp == 0.0 or abs(b - a) <= 1e-13 * b:
+                break
+            if fp > 0.0:
+                a, fa = p, fp
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+            else:
+                b, fb = p, fp
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+    q_sup = signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
+    q_ex = signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam)
+    if q_sup - q_ex < cap:
+        q_ex = q_sup - cap
+    return p, q_sup, q_ex
+
+
+class WaveHistory:
+    """Waves sent by every segment end, at the accepted times, for the transport delay.
+
+    ``at(t)`` interpolates linearly; before the first time it returns the first waves (the
+    line at rest). Asking for a time past the last stored one is an error: no step may read
+    a future value.
+    """
+
+    def __init__(self, t0: float, w0: np.ndarray, capacity: int = 4096) -> None:
+        self.n = 1
+        self.t = np.empty(capacity)
+        self.w = np.empty((capacity, w0.size))
+        self.t[0] = t0
+        self.w[0] = w0
+
+    def append(self, t: float, w: np.ndarray) -> None:
+        """Store the waves sent at time ``t`` (replacing a value stored at the same time)."""
+        last = self.t[self.n - 1]
+        if t < last:
+            raise ValueError(f"wave history: time {t!r} precedes the last stored {last!r}")
+        if t == last:
+            self.w[self.n - 1] = w
+            return
+        if self.n == self.t.size:
+            self.t = np.concatenate([self.t, np.empty(self.t.size)])
+            self.w = np.concatenate([self.w, np.empty_like(self.w)])
+        self.t[self.n] = t
+        self.w[self.n] = w
+        self.n += 1
+
+    def truncate(self, t: float) -> None:
+        """Forget every stored time after ``t`` (used when an event ends a step early)."""
+        while self.n > 1 and self.t[self.n - 1] > t:
+            self.n -= 1
+
+    @property
+    def t_last(self) -> float:
+        """The last stored time, s."""
+        return float(self.t[self.n - 1])
+
+    def at(self, t: float, k: int) -> float:
+        """Wave ``k`` sent at time ``t`` (linear interpolation), Pa."""
+        n = self.n
+        ts = self.t
+        if t <= ts[0]:
+            return float(self.w[0, k])
+        if t >= ts[n - 1]:
+            if t > ts[n - 1] * (1.0 + 1e-12) + 1e-15:
+                raise RuntimeError(
+                    f"transport delay: the wave at t = {t:.9g} s is asked for, but only "
+                    f"t <= {ts[n - 1]:.9g} s is known (a step longer than the delay)"
+                )
+            return float(self.w[n - 1, k])
+        i = int(np.searchsorted(ts[:n], t, side="right")) - 1
+        t0 = ts[i]
+        frac = (t - t0) / (ts[i + 1] - t0)
+        return float(self.w[i, k] + frac * (self.w[i + 1, k] - self.w[i, k]))
