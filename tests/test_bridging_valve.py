@@ -68,8 +68,8 @@ def test_bridge_flow_scales_with_opening_and_is_zero_when_closed():
 
 
 def test_bridge_flow_uses_upstream_chamber_temperature():
-    # chamber 2 upstream and hot (350 K): flow scales by sqrt(293.15 / 350) = 0.915188
+    # chamber 2 upstream and hot (350 K): flow scales by sqrt(293.15 / 350) = 0.9151893
     cold = _flow(1.0, 6e5, 350.0, 7e5, 293.15)
     hot = _flow(1.0, 6e5, 293.15, 7e5, 350.0)
-    assert hot == pytest.approx(cold * 0.9151876, rel=1e-6)
+    assert hot == pytest.approx(cold * 0.9151893, rel=1e-6)
     assert cold == pytest.approx(-FLOW_7_6, rel=2e-4)

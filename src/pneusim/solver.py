@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import integrate, optimize
-from scipy.sparse import lil_matrix
 
 from . import bridging_valve, friction, system as sysm
 from .params import ParameterError, System
@@ -115,11 +114,8 @@ def state_scales(k: Constants) -> np.ndarray:
     return s
 
 
-def _jac_sparsity() -> lil_matrix:
-    """Structure of the Jacobian: the quadratures (rows 8-16) feed nothing back."""
-    sp = lil_matrix((NY, NY))
-    sp[:, :8] = 1
-    return sp
+N_DYN = 8
+"""The states that feed back: the quadratures (rows 8-16) enter no derivative."""
 
 
 @dataclass
@@ -173,7 +169,8 @@ class _Run:
         self.max_step = options.max_step
         if k.has_tube:
             self.max_step = min(self.max_step, k.tau)
-        self.atol = options.rtol * state_scales(k)
+        self.scale = state_scales(k)
+        self.atol = options.rtol * self.scale
         self.n_steps = 0
         self.h_last = 1e-5
         self._dy = np.zeros(NY)
@@ -195,6 +192,19 @@ class _Run:
         dy = np.empty(NY)
         sysm.evaluate(t, y, self.k, self.d, self.hist, dy, self._out)
         return dy
+
+    def jac(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Forward-difference Jacobian over the states that feed back (columns 0-7)."""
+        J = np.zeros((NY, NY))
+        f0 = self.rhs(t, y)
+        yp = np.array(y, dtype=float)
+        for j in range(N_DYN):
+            h = 1.5e-8 * max(abs(yp[j]), self.scale[j])
+            keep = yp[j]
+            yp[j] = keep + h
+            J[:, j] = (self.rhs(t, yp) - f0) / h
+            yp[j] = keep
+        return J
 
     def outputs(self, t: float, y: np.ndarray) -> np.ndarray:
         out = np.empty(NO)
@@ -293,7 +303,7 @@ class _Run:
         kw = {"rtol": self.opt.rtol, "atol": self.atol, "max_step": self.max_step,
               "first_step": first}
         if self.opt.method in ("Radau", "BDF"):
-            kw["jac_sparsity"] = _jac_sparsity()
+            kw["jac"] = self.jac
         return cls(self.rhs, t, y, t_bound, **kw)
 
     def integrate_to(self, t_end: float) -> str:
