@@ -326,6 +326,13 @@ class System:
                 f"supply.Ps = {self.supply.Ps:g} Pa: must exceed ambient.Pa = "
                 f"{self.ambient.Pa:g} Pa"
             )
+        kappa = self.gas.kappa
+        p_cr = (2.0 / (kappa + 1.0)) ** (kappa / (kappa - 1.0))
+        if not self.valve.b_lam > p_cr:
+            raise ParameterError(
+                f"valve.b_lam = {self.valve.b_lam:g}: must exceed the critical pressure ratio "
+                f"{p_cr:.4g} of gas.kappa = {kappa:g}"
+            )
 
     def with_overrides(self, overrides: dict[str, Any]) -> System:
         """Return a new system with ``{"PART.NAME": value}`` overrides applied and validated."""
