@@ -248,3 +248,18 @@ def test_stroke_times_and_supply_air_converge_with_the_tolerance():
 def test_a_failed_integration_names_the_time_and_the_state():
     with pytest.raises(pneusim.SimulationError, match=r"at t = .* s: .*state x="):
         pneusim.simulate(options=pneusim.SolverOptions(max_steps=20))
+
+
+def test_a_vanishing_wide_tube_tends_to_no_tube():
+    # A tube of 10 mm bore (78.5 mm^2, far above the valve's 11.7 mm^2 effective area):
+    # as L_t -> 0 the stroke tends to that of a valve mounted on the cylinder, the gap
+    # shrinking in proportion to L_t (the tube's volume and delay).
+    task = Scenario("ext", (Step("extend", "extend", valve=1.0,
+                                 until="x >= extended - 0.0005"),))
+    t0 = pneusim.simulate(no_tube(), task).summary["extension_time_s"]
+    gaps = []
+    for L_t in (0.04, 0.02):
+        system = REF.with_overrides({"tube.L_t": L_t, "tube.D_t": 0.01})
+        gaps.append(pneusim.simulate(system, task).summary["extension_time_s"] / t0 - 1)
+    assert 0 < gaps[1] < 0.01
+    assert gaps[1] / gaps[0] == pytest.approx(0.5, abs=0.1)

@@ -128,6 +128,7 @@ class Gas(_Component):
     R: float = param(287.0, "J/(kg K)", "specific gas constant", gt=0)
     kappa: float = param(1.4, "-", "ratio of specific heats c_p / c_v", gt=1, le=5 / 3)
     mu: float = param(1.81e-5, "Pa s", "dynamic viscosity", gt=0)
+    k: float = param(0.0257, "W/(m K)", "thermal conductivity (heat exchange in the tubes)", gt=0)
 
     @property
     def c_v(self) -> float:

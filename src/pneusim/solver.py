@@ -316,6 +316,9 @@ class _Run:
                                            k.t_sw)
             if self.t < ramp < t_bound:
                 t_bound = ramp
+            if t_bound - self.t <= 1e-12 * max(1.0, abs(t_bound)):
+                self.t = t_bound
+                continue
             solver = self.make_solver(self.t, self.y, t_bound)
             g_old = self.events(self.y)
             t_old = self.t

@@ -69,6 +69,8 @@ class Constants(NamedTuple):
     R: float
     kappa: float
     mu: float
+    c_p: float
+    k_gas: float
     C1: float
     C2: float
     p_cr: float
@@ -131,7 +133,7 @@ def build_constants(system: System) -> Constants:
     A_t = math.pi * tb.D_t**2 / 4.0
     c_w = tubes.wave_speed(g.R, T_w, g.kappa, tb.wave_speed == "adiabatic")
     return Constants(
-        R=g.R, kappa=g.kappa, mu=g.mu, C1=C1, C2=C2, p_cr=p_cr,
+        R=g.R, kappa=g.kappa, mu=g.mu, c_p=g.c_p, k_gas=g.k, C1=C1, C2=C2, p_cr=p_cr,
         Pa=system.ambient.Pa, Ta=system.ambient.T, Ps=system.supply.Ps, Ts=system.supply.T,
         D=cyl.D, d=cyl.d, L=cyl.L, A1=cyl.A1, A2=cyl.A2, Ar=cyl.Ar, V01=cyl.V01, V02=cyl.V02,
         M=cyl.M_p + system.load.M_L, F_L=system.load.F_L,
@@ -169,6 +171,21 @@ def bridge_opening(t: float, d: np.ndarray, k: Constants) -> float:
     return bridging_valve.opening(t, d[D_TCMD], d[D_BCMD], d[D_BSTART], k.t_sw)
 
 
+def _line_exit_temperature(T_in: float, q: float, k: Constants) -> float:
+    """Temperature at which air that entered a tube at ``T_in`` leaves it, K."""
+    return tubes.exit_temperature(T_in, k.T_w, q, k.L_t, k.D_t, k.mu, k.c_p, k.k_gas,
+                                  k.Re_lam, k.Re_turb)
+
+
+def _valve_inflow_temperature(q_sup: float, q_ex: float, k: Constants) -> float:
+    """Temperature of the air the valve pushes into a tube (supply and/or ambient), K."""
+    a = q_sup if q_sup > 0.0 else 0.0
+    b = -q_ex if q_ex < 0.0 else 0.0
+    if a + b == 0.0:
+        return k.T_w
+    return (a * k.Ts + b * k.Ta) / (a + b)
+
+
 def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, hist: tubes.WaveHistory | None,
              dy: np.ndarray, out: np.ndarray) -> None:
     """Fill ``dy`` with the state derivatives and ``out`` with the algebraic outputs.
@@ -189,25 +206,27 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, hist: tubes.W
     if k.has_tube:
         N = k.n_seg
         tq = t - k.tau
-        T_line = k.T_w
         c1v = hist.at(tq, N)
         c1c = hist.at(tq, N - 1)
         c2v = hist.at(tq, 3 * N)
         c2c = hist.at(tq, 3 * N - 1)
-        pv1, qs1, qe1 = tubes.valve_end_node(c1v, k.Zc, A_s1, A_e1, k.c_f, k.Ps, k.Ts, k.Pa,
-                                             k.Ta, T_line, k.kappa, k.C1, k.C2, k.p_cr, k.b_lam)
-        pv2, qs2, qe2 = tubes.valve_end_node(c2v, k.Zc, A_s2, A_e2, k.c_f, k.Ps, k.Ts, k.Pa,
-                                             k.Ta, T_line, k.kappa, k.C1, k.C2, k.p_cr, k.b_lam)
         q1 = tubes.chamber_end_flow(c1c, P1, k.Zc)
         q2 = tubes.chamber_end_flow(c2c, P2, k.Zc)
+        # Air leaving a chamber reaches the valve warmed or cooled by the tube's wall.
+        Tv1 = _line_exit_temperature(T1, q1, k)
+        Tv2 = _line_exit_temperature(T2, q2, k)
+        pv1, qs1, qe1 = tubes.valve_end_node(c1v, k.Zc, A_s1, A_e1, k.c_f, k.Ps, k.Ts, k.Pa,
+                                             k.Ta, Tv1, k.kappa, k.C1, k.C2, k.p_cr, k.b_lam)
+        pv2, qs2, qe2 = tubes.valve_end_node(c2v, k.Zc, A_s2, A_e2, k.c_f, k.Ps, k.Ts, k.Pa,
+                                             k.Ta, Tv2, k.kappa, k.C1, k.C2, k.p_cr, k.b_lam)
         if q1 > 0.0:
             m_in1 += q1
-            H_in1 += q1 * T_line
+            H_in1 += q1 * _line_exit_temperature(_valve_inflow_temperature(qs1, qe1, k), q1, k)
         else:
             m_out1 -= q1
         if q2 > 0.0:
             m_in2 += q2
-            H_in2 += q2 * T_line
+            H_in2 += q2 * _line_exit_temperature(_valve_inflow_temperature(qs2, qe2, k), q2, k)
         else:
             m_out2 -= q2
     else:

@@ -26,6 +26,9 @@ segment's other end ``tau`` earlier; the wave an end sends is ``w = p + Z_c q``.
   ``|q| <= c_arr / (2 Z_c)``, so that no wave leaving it is negative.
 - The line holds air: what enters it leaves it or stays in it (its content is the integral
   of its end flows). It starts at rest at the pressure of the chamber it feeds.
+- Air passing through exchanges heat with the wall as in a quasi-steady heat exchanger
+  (:func:`exit_temperature`): a long tube delivers it at the wall temperature, a very short
+  one unchanged.
 
 Wave layout of one tube with ``N`` segments (index ``k`` from the valve end): ``w[k]`` is
 the wave segment ``k`` sends towards the chamber from its valve-side end, ``w[N + k]`` the
@@ -65,6 +68,37 @@ def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
         return 0.158 * mu * Re**0.75 / (D_t * D_t)
     turb = 0.158 * mu * Re_turb**0.75 / (D_t * D_t)
     return lam + (turb - lam) * (Re - Re_lam) / (Re_turb - Re_lam)
+
+
+def nusselt(Re: float, Pr: float, Re_lam: float, Re_turb: float) -> float:
+    """Nusselt number of fully developed flow in a tube, -.
+
+    Laminar (``Re <= Re_lam``, uniform wall temperature): 3.66; turbulent
+    (``Re >= Re_turb``, Dittus-Boelter for a gas being heated or cooled):
+    ``0.023 Re^0.8 Pr^0.4``; linear in ``Re`` in between.
+    """
+    if Re <= Re_lam:
+        return 3.66
+    turb = 0.023 * max(Re, Re_turb) ** 0.8 * Pr**0.4
+    if Re >= Re_turb:
+        return turb
+    return 3.66 + (turb - 3.66) * (Re - Re_lam) / (Re_turb - Re_lam)
+
+
+def exit_temperature(T_in: float, T_w: float, q: float, L_t: float, D_t: float, mu: float,
+                     c_p: float, k_gas: float, Re_lam: float, Re_turb: float) -> float:
+    """Temperature of air leaving a tube it entered at ``T_in`` with mass flow ``q``, K.
+
+    A quasi-steady heat exchanger at wall temperature ``T_w``:
+    ``T_w + (T_in - T_w) exp(-NTU)``, ``NTU = h pi D_t L_t / (|q| c_p) = pi Nu k L_t / (|q| c_p)``
+    with ``h = Nu k / D_t``. A long thin tube delivers its air at the wall temperature; as
+    ``L_t -> 0`` the air passes unchanged, as if there were no tube.
+    """
+    if q == 0.0:
+        return T_w
+    Re = reynolds(q, D_t, mu)
+    ntu = math.pi * nusselt(Re, mu * c_p / k_gas, Re_lam, Re_turb) * k_gas * L_t / (abs(q) * c_p)
+    return T_w + (T_in - T_w) * math.exp(-ntu)
 
 
 def line_resistance(R_t: float, L_t: float, R: float, T: float, P: float, A_t: float) -> float:
