@@ -171,8 +171,9 @@ def test_spool_step_response_has_the_natural_frequency_sqrt_2ks_over_Ms():
     wd = wn * math.sqrt(1 - zeta**2)
     x_ss = K_f * u / (2 * k_s)
     t = d.t.to_numpy()
-    closed = x_ss * (1 - np.exp(-zeta * wn * t) * (np.cos(wd * t)
-                                                   + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t)))
+    envelope = np.exp(-zeta * wn * t)
+    shape = np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t)
+    closed = x_ss * (1 - envelope * shape)
     assert np.abs(d.x_s.to_numpy() - closed).max() < 2e-3 * x_ss
 
 

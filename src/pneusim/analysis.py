@@ -156,8 +156,10 @@ def _supply(y: np.ndarray) -> float:
 
 
 def _stroke(steps: list[StepRecord], phase: str) -> tuple[float | None, float, float]:
-    """Duration of the first run of consecutive steps of ``phase`` (None if not completed),
-    and the supply air and start time of that run."""
+    """Duration, supply air and start of the first run of consecutive steps of ``phase``.
+
+    The duration is None when the run's last step did not end by its condition.
+    """
     run: list[StepRecord] = []
     for s in steps:
         if s.phase == phase:

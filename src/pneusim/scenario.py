@@ -140,7 +140,9 @@ class Step:
         if not isinstance(self.name, str) or not self.name:
             raise ScenarioError(f"step name {self.name!r}: must be a non-empty string")
         if self.phase not in PHASES:
-            raise ScenarioError(f"{what}: phase {self.phase!r}, expected one of {', '.join(PHASES)}")
+            raise ScenarioError(
+                f"{what}: phase {self.phase!r}, expected one of {', '.join(PHASES)}"
+            )
         if self.valve is not None:
             u = _number(self.valve, f"{what}: valve")
             if not -1.0 <= u <= 1.0:
@@ -169,8 +171,11 @@ _PRESSURES = {"ambient", "supply"}
 
 @dataclass(frozen=True)
 class Initial:
-    """Initial state. Positions may be named (``retracted``, ``extended``, ``mid``) and
-    pressures too (``ambient``, ``supply``); ``T1``/``T2`` default to the wall temperature."""
+    """Initial state of piston, spool and chambers.
+
+    Positions may be named (``retracted``, ``extended``, ``mid``) and pressures too
+    (``ambient``, ``supply``); ``T1``/``T2`` default to the wall temperature.
+    """
 
     x: float | str = "retracted"
     v: float = 0.0
@@ -297,4 +302,8 @@ def reference_task(bridging: bool = False, dwell: float = 0.5) -> Scenario:
     return Scenario(name, tuple(steps), Initial(), description=text)
 
 
-BUILTIN = {"reference": lambda: reference_task(False), "reference-bridging": lambda: reference_task(True)}
+BUILTIN = {
+    "reference": lambda: reference_task(False),
+    "reference-bridging": lambda: reference_task(True),
+}
+"""Built-in scenarios by name: functions that build them."""

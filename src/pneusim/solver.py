@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import integrate, optimize
 
-from . import bridging_valve, friction, system as sysm
+from . import bridging_valve, friction
+from . import system as sysm
 from .params import ParameterError, System
 from .scenario import Condition, Scenario, Step
 from .system import (
