@@ -22,7 +22,7 @@ import pandas as pd
 from . import system as sysm
 from .params import System
 from .scenario import Scenario
-from .solver import SolverOptions, StepRecord, integrate_scenario
+from .solver import SimulationError, SolverOptions, StepRecord, integrate_scenario
 
 T_NORMAL = 293.15
 """ISO 8778 reference temperature, K."""
@@ -194,7 +194,7 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
         "supply_air_extension_kg": air_ext,
         "supply_air_retraction_kg": air_ret,
         "exhaust_air_kg": m_ex,
-        "bridge_air_kg": float(y_end[sysm.I_MBR]),
+        "bridge_air_kg": abs(float(y_end[sysm.I_MBR])),
         "timed_out_steps": [s.name for s in steps if s.ended_by == "timeout"],
     }
 
@@ -211,8 +211,14 @@ def compare(system: System | None = None, bridging: Scenario | None = None,
 
     bridging = reference_task(True) if bridging is None else bridging
     plain = reference_task(False) if plain is None else plain
-    r_plain = simulate(system, plain, options)
-    r_bridge = simulate(system, bridging, options)
+    runs = []
+    for label, scenario in (("plain", plain), ("bridging", bridging)):
+        try:
+            runs.append(simulate(system, scenario, options))
+        except SimulationError as exc:
+            raise SimulationError(f"{label} run {scenario.name!r}: {exc.reason}", exc.t,
+                                  exc.y) from exc
+    r_plain, r_bridge = runs
     sp, sb = r_plain.summary, r_bridge.summary
     saving = sp["supply_air_kg"] - sb["supply_air_kg"]
     out: dict[str, Any] = {}

@@ -13,10 +13,13 @@ from .orifice import signed_flow
 
 
 def opening(t: float, t_cmd: float, b_cmd: float, b_start: float, t_sw: float) -> float:
-    """Opening ``b(t)`` in [0, 1] after a command to ``b_cmd`` at ``t_cmd`` from ``b_start``."""
+    """Opening ``b(t)`` in [0, 1] after a command to ``b_cmd`` at ``t_cmd`` from ``b_start``.
+
+    Before ``t_cmd`` the opening is ``b_start``.
+    """
     if t_sw <= 0.0:
         return b_cmd
-    rate = (t - t_cmd) / t_sw
+    rate = max(0.0, t - t_cmd) / t_sw
     if b_cmd > b_start:
         return min(b_cmd, b_start + rate)
     return max(b_cmd, b_start - rate)

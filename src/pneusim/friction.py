@@ -41,14 +41,14 @@ def friction_force(mode: int, s: float, v: float, F_net: float, F_stick: float,
     """Friction force on the body in the given mode, N (positive opposes positive motion).
 
     ``F_net`` is every other force on the body (viscous damping included); ``s`` the
-    breakaway direction in ``BAND``. In ``HELD`` and ``LOCKED`` friction (or the stop)
-    balances ``F_net`` exactly.
+    breakaway direction in ``BAND``. In ``HELD`` and ``LOCKED`` friction balances ``F_net``
+    up to ``F_stick``; a stop (or the lock) takes the rest.
     """
     if mode == SLIP:
         return F_slip if v > 0.0 else -F_slip
     if mode == BAND:
         return F_stick * s
-    return F_net
+    return max(-F_stick, min(F_stick, F_net))
 
 
 def acceleration(mode: int, s: float, v: float, F_net: float, F_stick: float,

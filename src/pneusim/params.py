@@ -16,8 +16,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
+
+import numpy as np
 
 
 class ParameterError(ValueError):
@@ -85,7 +88,7 @@ class _Component:
                         f"{name} = {value!r}: must be {range_text(meta)}"
                     )
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ParameterError(
                     f"{name} = {value!r}: must be a number ({meta['unit']}), "
                     f"got {type(value).__name__}"
@@ -328,6 +331,13 @@ class System:
                 f"{self.ambient.Pa:g} Pa"
             )
         kappa = self.gas.kappa
+        for name in ("alpha_in", "alpha_out", "alpha"):
+            value = getattr(self.chamber, name)
+            if self.chamber.model == "polytropic" and value > kappa:
+                raise ParameterError(
+                    f"chamber.{name} = {value:g} -: must lie in [1, gas.kappa = {kappa:g}] "
+                    "(between isothermal and adiabatic)"
+                )
         p_cr = (2.0 / (kappa + 1.0)) ** (kappa / (kappa - 1.0))
         if not self.valve.b_lam > p_cr:
             raise ParameterError(

@@ -23,6 +23,7 @@ analysis reads stroke times and air per stroke.
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from dataclasses import dataclass, field
 
@@ -39,7 +40,7 @@ class ScenarioError(ValueError):
 
 
 def _number(value: object, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ScenarioError(f"{what} = {value!r}: must be a number")
     if not math.isfinite(value):
         raise ScenarioError(f"{what} = {value!r}: must be finite")
@@ -152,6 +153,10 @@ class Step:
             raise ScenarioError(f"{what}: bridge = {self.bridge!r}: must be true or false")
         if isinstance(self.until, str):
             object.__setattr__(self, "until", Condition.parse(self.until))
+        elif self.until is not None and not isinstance(self.until, Condition):
+            raise ScenarioError(
+                f"{what}: until = {self.until!r}: must be a condition like 'x >= mid'"
+            )
         if (self.duration is None) == (self.until is None):
             raise ScenarioError(f"{what}: give exactly one of 'duration' and 'until'")
         if self.duration is not None:

@@ -64,6 +64,7 @@ class SimulationError(RuntimeError):
     def __init__(self, reason: str, t: float, y: np.ndarray | None = None) -> None:
         self.t = t
         self.y = None if y is None else np.array(y)
+        self.reason = reason
         text = f"simulation failed at t = {t:.6g} s: {reason}"
         if y is not None:
             names = ("x", "v", "x_s", "v_s", "P1", "T1", "P2", "T2")

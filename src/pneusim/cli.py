@@ -1,0 +1,317 @@
+"""The ``pneusim`` command line.
+
+Commands::
+
+    pneusim run [SCENARIO] [--out DIR] [--params FILE] [--set PART.NAME=VALUE ...]
+    pneusim compare [--bridging SCENARIO] [--plain SCENARIO] [--out DIR] [--params FILE]
+                    [--set PART.NAME=VALUE ...]
+    pneusim params
+    pneusim scenarios
+
+A SCENARIO is a built-in name (``pneusim scenarios``) or a scenario file (``.toml``).
+Parameters are applied in layers: those a scenario file carries, then ``--params``, then
+``--set``; each layer is checked on the system the earlier ones made.
+
+Exit codes: 0 success; 1 the results could not be written; 2 bad input (a file, a value,
+a scenario, a usage error) or a simulation that failed; 130 interrupted. An error is one
+line on stderr, ``pneusim: error: ...``. Input is checked and the simulation run before
+anything is written, and writing is atomic, so a failed or interrupted command leaves no
+output files behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__, analysis, files
+from .files import InputError
+from .params import ParameterError, System, parameter_table
+from .scenario import BUILTIN, Scenario, ScenarioError, Step
+from .solver import SimulationError, SolverOptions
+
+PROG = "pneusim"
+INPUT_ERRORS = (InputError, ParameterError, ScenarioError, SimulationError)
+
+
+def _error(message: str) -> None:
+    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
+
+
+def _warn(message: str) -> None:
+    print(f"{PROG}: warning: {message}", file=sys.stderr)
+
+
+# --- setting up a run -------------------------------------------------------------------
+
+def _setup(
+    scenario_args: Sequence[str], params: str | None, sets: Sequence[str]
+) -> tuple[list[Scenario], System, SolverOptions]:
+    """Scenarios, system and solver options from the arguments, all checked."""
+    scenarios = []
+    carried: dict[str, Any] = {}
+    carried_by: dict[str, str] = {}
+    for arg in scenario_args:
+        scenario, overrides = files.resolve_scenario(arg)
+        for key, value in overrides.items():
+            if key in carried and carried[key] != value:
+                raise InputError(
+                    f"{arg}: parameters.{key} = {value!r} disagrees with {carried_by[key]} "
+                    f"({carried[key]!r}); the runs must share one system"
+                )
+            carried[key] = value
+            carried_by[key] = arg
+        scenarios.append(scenario)
+    system, options = files.build(carried)
+    if params is not None:
+        layer = files.load_parameters(params, system, options)
+        system, options = files.build(layer, system, options)
+    if sets:
+        layer = files.parse_set(sets, system, options)
+        system, options = files.build(layer, system, options)
+    for arg, scenario in zip(scenario_args, scenarios, strict=True):
+        try:
+            scenario.initial.resolve(system)
+        except ScenarioError as exc:
+            raise InputError(f"{arg}: {exc}") from None
+    return scenarios, system, options
+
+
+def _write(results: Any, out: Path) -> list[Path] | None:
+    try:
+        return files.write_outputs(results, out)
+    except OSError as exc:
+        _error(f"cannot write the results to {out}: {exc}")
+        return None
+
+
+def _ms(value: float | None) -> str:
+    return "not completed" if value is None else f"{1e3 * value:.1f} ms"
+
+
+def _report_timeouts(summary: dict[str, Any], label: str = "") -> None:
+    if summary.get("timed_out_steps"):
+        steps = ", ".join(summary["timed_out_steps"])
+        _warn(f"{label}step(s) ended by their timeout, not their condition: {steps}")
+
+
+def _print_run(result: analysis.Result) -> None:
+    s = result.summary
+    scenario = result.scenario
+    print(f"{scenario.name}" + (f": {scenario.description}" if scenario.description else ""))
+    rows = [
+        ("extension time", _ms(s["extension_time_s"])),
+        ("retraction time", _ms(s["retraction_time_s"])),
+        ("cycle time", f"{s['cycle_time_s']:.3f} s"),
+        ("supply air", f"{1e3 * s['supply_air_kg']:.4g} g = {s['supply_air_nl']:.4g} NL"),
+        ("supply exergy", f"{s['supply_exergy_j']:.4g} J"),
+    ]
+    for label, text in rows:
+        print(f"  {label:<16} {text}")
+    _report_timeouts(s)
+
+
+def _print_compare(plain: analysis.Result, bridging: analysis.Result,
+                   summary: dict[str, Any]) -> None:
+    sp, sb = plain.summary, bridging.summary
+
+    def ms(v: float | None) -> str:
+        return "-" if v is None else f"{1e3 * v:.1f}"
+
+    rows = [
+        ("scenario", sp["scenario"], sb["scenario"]),
+        ("extension time [ms]", ms(sp["extension_time_s"]), ms(sb["extension_time_s"])),
+        ("retraction time [ms]", ms(sp["retraction_time_s"]), ms(sb["retraction_time_s"])),
+        ("cycle time [s]", f"{sp['cycle_time_s']:.3f}", f"{sb['cycle_time_s']:.3f}"),
+        ("supply air [g]", f"{1e3 * sp['supply_air_kg']:.4g}",
+         f"{1e3 * sb['supply_air_kg']:.4g}"),
+        ("supply air [NL]", f"{sp['supply_air_nl']:.4g}", f"{sb['supply_air_nl']:.4g}"),
+        ("supply exergy [J]", f"{sp['supply_exergy_j']:.4g}", f"{sb['supply_exergy_j']:.4g}"),
+    ]
+    w1 = max(len(r[0]) for r in rows)
+    w2 = max(len("plain"), *(len(r[1]) for r in rows))
+    w3 = max(len("bridging"), *(len(r[2]) for r in rows))
+    print(f"{'':<{w1}}  {'plain':>{w2}}  {'bridging':>{w3}}")
+    for label, a, b in rows:
+        print(f"{label:<{w1}}  {a:>{w2}}  {b:>{w3}}")
+    print(
+        f"saving: {summary['saving_percent']:.1f} % of supply air "
+        f"({1e3 * summary['saving_kg']:.4g} g = {summary['saving_nl']:.4g} NL per cycle)"
+    )
+    _report_timeouts(sp, "plain run: ")
+    _report_timeouts(sb, "bridging run: ")
+
+
+# --- commands ---------------------------------------------------------------------------
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``pneusim run``: simulate one scenario, print its figures and write its files."""
+    out = Path(args.out)
+    files.check_output_dir(out)
+    (scenario,), system, options = _setup([args.scenario], args.params, args.set or [])
+    result = analysis.simulate(system, scenario, options)
+    written = _write(result, out)
+    if written is None:
+        return 1
+    _print_run(result)
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``pneusim compare``: a task with and without bridging, and the air saved."""
+    out = Path(args.out)
+    files.check_output_dir(out)
+    (plain, bridging), system, options = _setup(
+        [args.plain, args.bridging], args.params, args.set or []
+    )
+    r_plain, r_bridge, summary = analysis.compare(system, bridging, plain, options)
+    written = _write((r_plain, r_bridge, summary), out)
+    if written is None:
+        return 1
+    _print_compare(r_plain, r_bridge, summary)
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _fmt_default(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    """``pneusim params``: every parameter with its unit, default, range and meaning."""
+    rows = parameter_table() + files.option_table()
+    head = ("key", "unit", "default", "range", "description")
+    table = [(r["key"], r["unit"], _fmt_default(r["default"]), r["range"], r["doc"])
+             for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in table)) for i, h in enumerate(head[:-1])]
+
+    def line(cells: Sequence[str]) -> str:
+        return "  ".join(f"{c:<{w}}" for c, w in zip(cells[:-1], widths, strict=True)) \
+            + "  " + cells[-1]
+
+    print(line(head))
+    part = None
+    for r in table:
+        if r[0].split(".")[0] != part and part is not None:
+            print()
+        part = r[0].split(".")[0]
+        print(line(r))
+    print()
+    print("Values are SI (m, kg, s, Pa absolute, K) or a string with a unit, e.g. '32 mm'.")
+    by_si: dict[str, list[str]] = {}
+    for name, unit in files.UNITS.items():
+        by_si.setdefault(unit.si, []).append(name)
+    print("Units: " + "; ".join(", ".join(names) for names in by_si.values())
+          + " (barg: gauge, above ambient.Pa)")
+    return 0
+
+
+def _describe_step(index: int, step: Step) -> str:
+    valve = "hold" if step.valve is None else f"u = {step.valve:g}"
+    bridge = "hold" if step.bridge is None else ("open" if step.bridge else "closed")
+    if step.until is not None:
+        end = f"until {step.until} (timeout {step.timeout:g} s)"
+    else:
+        end = f"for {step.duration:g} s"
+    return f"    {index}  {step.name:<16} {step.phase:<8} valve {valve:<9} bridge " \
+        f"{bridge:<7} {end}"
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """``pneusim scenarios``: the built-in scenarios and their steps."""
+    for i, (name, make) in enumerate(BUILTIN.items()):
+        scenario = make()
+        if i:
+            print()
+        print(f"{name}: {scenario.description}")
+        ini = scenario.initial
+        print(f"  initial: x = {ini.x}, P1 = {ini.P1}, P2 = {ini.P2}, x_s = {ini.x_s:g}"
+              + (", piston locked" if scenario.locked else ""))
+        print("  steps:")
+        for j, step in enumerate(scenario.steps):
+            print(_describe_step(j, step))
+    return 0
+
+
+# --- parser -----------------------------------------------------------------------------
+
+def _add_inputs(p: argparse.ArgumentParser, out_default: str) -> None:
+    p.add_argument("--out", metavar="DIR", default=out_default,
+                   help=f"directory for the result files (default: {out_default})")
+    p.add_argument("--params", metavar="FILE",
+                   help="TOML file of parameter overrides, one table per part")
+    p.add_argument("--set", metavar="PART.NAME=VALUE", action="append",
+                   help="override one parameter, e.g. cylinder.D=40mm or supply.Ps='6 barg' "
+                        "(repeatable; see 'pneusim params')")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """Build the argument parser of the ``pneusim`` command."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Simulate a pneumatic cylinder driven by a proportional 5/3 valve, with "
+                    "a 2/2 valve bridging its chambers to save supply air.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("run", help="simulate one scenario and write its results",
+                       description="Simulate one scenario; write timeseries.csv, "
+                                   "summary.json and run.png.")
+    p.add_argument("scenario", nargs="?", default="reference", metavar="SCENARIO",
+                   help="built-in scenario name or .toml file (default: reference)")
+    _add_inputs(p, "pneusim-out")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="run a task with and without bridging",
+                       description="Run a task with and without bridging; write "
+                                   "summary.json, plain/ and bridging/ time series and "
+                                   "compare.png.")
+    p.add_argument("--bridging", metavar="SCENARIO", default="reference-bridging",
+                   help="the run with bridging (default: reference-bridging)")
+    p.add_argument("--plain", metavar="SCENARIO", default="reference",
+                   help="the run without bridging (default: reference)")
+    _add_inputs(p, "pneusim-out")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("params", help="list every parameter",
+                       description="List every parameter: key, unit, default, valid range.")
+    p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("scenarios", help="list the built-in scenarios",
+                       description="List the built-in scenarios and their steps.")
+    p.set_defaults(func=cmd_scenarios)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
+    parser = make_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (2), --help and --version (0)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    try:
+        return args.func(args)
+    except INPUT_ERRORS as exc:
+        _error(str(exc))
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into a reader that quit, e.g. ``| head``
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

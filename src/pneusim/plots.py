@@ -1,0 +1,201 @@
+"""Plots of a run and of a comparison with and without bridging, written as PNG files.
+
+Figures are drawn on matplotlib's Agg canvas, never through ``pyplot``: no window opens and
+the global backend of the caller is left alone. Signals are named as the columns of
+:data:`pneusim.analysis.COLUMNS`, shown in display units: x and x_s in mm, P1 and P2 in
+bar absolute, cumulative supply air m_sup in normal litres (ISO 8778).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from .analysis import Result, normal_litres
+
+PLAIN_COLOR = "tab:blue"
+BRIDGING_COLOR = "tab:orange"
+BRIDGE_SHADE = "tab:green"
+
+
+def _figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
+    """Write ``fig`` to ``path`` as PNG, whatever the file's suffix."""
+    fig.savefig(path, format="png", dpi=110)
+
+
+def bridge_intervals(result: Result) -> list[tuple[float, float]]:
+    """Time intervals (s) during which the bridge is commanded open."""
+    t = result.timeseries["t"].to_numpy()
+    on = result.timeseries["bridge"].to_numpy() > 0.5
+    spans = []
+    start = None
+    for i, flag in enumerate(on):
+        if flag and start is None:
+            start = t[i]
+        elif not flag and start is not None:
+            spans.append((start, t[i]))
+            start = None
+    if start is not None:
+        spans.append((start, t[-1]))
+    return spans
+
+
+def _shade_bridge(axes: list[Axes], result: Result, label: bool = True) -> None:
+    for j, (a, b) in enumerate(bridge_intervals(result)):
+        for k, ax in enumerate(axes):
+            ax.axvspan(a, b, color=BRIDGE_SHADE, alpha=0.12, lw=0,
+                       label="bridge open" if label and j == 0 and k == 0 else None)
+
+
+def _mark_steps(axes: list[Axes], result: Result) -> None:
+    """Dashed lines at the start of each step; step names along the top axis."""
+    top = axes[0]
+    for rec in result.steps[1:]:
+        for ax in axes:
+            ax.axvline(rec.t_start, color="0.6", lw=0.6, ls="--")
+    for rec in result.steps:
+        top.annotate(rec.name, xy=(rec.t_start, 1.0), xycoords=("data", "axes fraction"),
+                     xytext=(2, 2), textcoords="offset points", fontsize=7, color="0.35",
+                     rotation=20, ha="left", va="bottom")
+
+
+def plot_run(result: Result, path: str | os.PathLike[str]) -> None:
+    """Plot one run to a PNG file at ``path``.
+
+    Panels, against time t [s]: piston position x [mm], velocity v [m/s], chamber
+    pressures P1 and P2 [bar] (absolute, with the supply and ambient pressures marked),
+    spool position x_s [mm] and cumulative supply air m_sup [NL]. Step boundaries are
+    dashed; intervals with the bridge open are shaded.
+    """
+    ts = result.timeseries
+    sysm = result.system
+    t = ts["t"].to_numpy()
+    fig = _figure(8.0, 10.0)
+    axes = list(fig.subplots(5, 1, sharex=True))
+    ax_x, ax_v, ax_p, ax_s, ax_m = axes
+    ax_x.plot(t, ts["x"] * 1e3, color="k")
+    ax_x.set_ylabel("x [mm]")
+    ax_v.plot(t, ts["v"], color="k")
+    ax_v.set_ylabel("v [m/s]")
+    ax_p.plot(t, ts["P1"] / 1e5, label="P1", color="tab:red")
+    ax_p.plot(t, ts["P2"] / 1e5, label="P2", color="tab:purple")
+    ax_p.axhline(sysm.supply.Ps / 1e5, color="0.5", lw=0.8, ls=":", label="supply Ps")
+    ax_p.axhline(sysm.ambient.Pa / 1e5, color="0.7", lw=0.8, ls=":", label="ambient Pa")
+    ax_p.set_ylabel("P1, P2 [bar]")
+    ax_s.plot(t, ts["x_s"] * 1e3, color="k")
+    ax_s.set_ylabel("x_s [mm]")
+    ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), sysm.gas.R), color="k")
+    ax_m.set_ylabel("m_sup [NL]")
+    ax_m.set_xlabel("t [s]")
+    _shade_bridge(axes, result)
+    _mark_steps(axes, result)
+    ax_p.legend(loc="best", fontsize=8, ncols=2)
+    if bridge_intervals(result):
+        ax_x.legend(loc="lower right", fontsize=8)
+    for ax in axes:
+        ax.grid(True, lw=0.3)
+    s = result.summary
+    fig.suptitle(
+        f"{result.scenario.name}: supply air {s['supply_air_nl']:.3g} NL per cycle, "
+        f"cycle time {s['cycle_time_s']:.3g} s"
+    )
+    _save(fig, path)
+
+
+def _stroke_air(summary: dict[str, Any], R: float) -> tuple[float, float, float]:
+    """Supply air of the extension stroke, the retraction stroke and the rest (NL)."""
+    ext = normal_litres(summary["supply_air_extension_kg"], R)
+    ret = normal_litres(summary["supply_air_retraction_kg"], R)
+    total = normal_litres(summary["supply_air_kg"], R)
+    return ext, ret, total - ext - ret
+
+
+def saving_percent(plain: Result, bridging: Result) -> float:
+    """Supply air saved by the bridging run, in percent of the plain run's."""
+    m_plain = plain.summary["supply_air_kg"]
+    m_bridge = bridging.summary["supply_air_kg"]
+    return 100.0 * (m_plain - m_bridge) / m_plain if m_plain else 0.0
+
+
+def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) -> None:
+    """Plot a run without and with bridging, overlaid, to a PNG file at ``path``.
+
+    Left, against time t [s]: position x [mm], pressures P1 and P2 [bar] and cumulative
+    supply air m_sup [NL] of both runs, the bridging run's open-bridge phase shaded. Right:
+    supply air per cycle [NL] of each run as bars stacked by extension stroke, retraction
+    stroke and the rest (dwells), with the saving written on them.
+    """
+    R = plain.system.gas.R
+    fig = _figure(11.0, 8.5)
+    grid = fig.add_gridspec(3, 2, width_ratios=(3.0, 1.2))
+    ax_x = fig.add_subplot(grid[0, 0])
+    ax_p = fig.add_subplot(grid[1, 0], sharex=ax_x)
+    ax_m = fig.add_subplot(grid[2, 0], sharex=ax_x)
+    ax_bar = fig.add_subplot(grid[:, 1])
+    runs = (("plain", plain, PLAIN_COLOR), ("bridging", bridging, BRIDGING_COLOR))
+    for label, res, color in runs:
+        ts = res.timeseries
+        t = ts["t"].to_numpy()
+        ax_x.plot(t, ts["x"] * 1e3, color=color, label=label)
+        ax_p.plot(t, ts["P1"] / 1e5, color=color, label=f"P1 {label}")
+        ax_p.plot(t, ts["P2"] / 1e5, color=color, ls="--", label=f"P2 {label}")
+        ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), R), color=color, label=label)
+    _shade_bridge([ax_x, ax_p, ax_m], bridging)
+    ax_x.set_ylabel("x [mm]")
+    ax_p.set_ylabel("P1, P2 [bar]")
+    ax_m.set_ylabel("m_sup [NL]")
+    ax_m.set_xlabel("t [s]")
+    ax_x.legend(loc="lower right", fontsize=8)
+    ax_p.legend(loc="best", fontsize=8, ncols=2)
+    for ax in (ax_x, ax_p, ax_m):
+        ax.grid(True, lw=0.3)
+    for ax in (ax_x, ax_p):
+        ax.tick_params(labelbottom=False)
+
+    totals = []
+    for _, res, color in runs:
+        t_end = res.timeseries["t"].iloc[-1]
+        nl = normal_litres(res.summary["supply_air_kg"], R)
+        totals.append(nl)
+        ax_m.annotate(f"{nl:.3g} NL", xy=(t_end, nl), xytext=(-4, 4),
+                      textcoords="offset points", ha="right", fontsize=8, color=color)
+
+    names = ("extension stroke", "retraction stroke", "dwells and rest")
+    hatches = ("", "//", "..")
+    parts = np.array([_stroke_air(res.summary, R) for _, res, _ in runs])
+    xpos = np.arange(len(runs))
+    bottom = np.zeros(len(runs))
+    for j, hatch in enumerate(hatches):
+        height = np.clip(parts[:, j], 0.0, None)
+        ax_bar.bar(xpos, height, bottom=bottom, color=[c for _, _, c in runs],
+                   edgecolor="k", lw=0.6, hatch=hatch, alpha=0.85)
+        bottom += height
+    for i, nl in enumerate(totals):
+        ax_bar.annotate(f"{nl:.3g} NL", xy=(xpos[i], max(bottom[i], nl)), xytext=(0, 3),
+                        textcoords="offset points", ha="center", fontsize=9)
+    ax_bar.set_xticks(xpos, [label for label, _, _ in runs])
+    ax_bar.set_ylabel("supply air per cycle [NL]")
+    ax_bar.set_ylim(0.0, 1.25 * max(max(totals), float(bottom.max()), 1e-12))
+    saving = saving_percent(plain, bridging)
+    ax_bar.set_title(f"saving {saving:.1f} %\n({totals[0] - totals[1]:.3g} NL per cycle)",
+                     fontsize=11)
+    keys = [Patch(facecolor="white", edgecolor="k", hatch=h, label=n)
+            for n, h in zip(names, hatches, strict=True)]
+    ax_bar.legend(handles=keys, loc="upper right", fontsize=7)
+    fig.suptitle(
+        f"{plain.scenario.name} vs {bridging.scenario.name}: supply air with and without "
+        "bridging"
+    )
+    _save(fig, path)

@@ -1,0 +1,376 @@
+"""The command line: end-to-end runs, listings, and every class of bad input."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import pneusim
+from pneusim import analysis, cli, files
+from pneusim.cli import main
+from pneusim.params import parameter_table
+from pneusim.scenario import Scenario, Step
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SUMMARY_KEYS = ("extension_time_s", "retraction_time_s", "cycle_time_s", "supply_air_kg",
+                "supply_air_nl", "supply_exergy_j")
+
+SHORT = """
+name = "short"
+description = "the last 20 mm of each stroke"
+[initial]
+x = "80 mm"
+[[steps]]
+name = "extend"
+phase = "extend"
+valve = 1.0
+bridge = false
+until = "x >= extended - 0.0005"
+timeout = 1.0
+[[steps]]
+name = "dwell"
+phase = "dwell"
+duration = "20 ms"
+[[steps]]
+name = "retract"
+phase = "retract"
+valve = -1.0
+until = "x <= 0.08"
+timeout = 1.0
+"""
+
+DWELL = """
+name = "dwell"
+[[steps]]
+name = "wait"
+phase = "dwell"
+duration = 0.01
+"""
+
+
+def files_under(path: Path) -> list[Path]:
+    return sorted(p for p in path.rglob("*") if p.is_file()) if path.exists() else []
+
+
+def check_csv(path: Path) -> None:
+    lines = path.read_text().splitlines()
+    assert lines[0].split(",") == list(analysis.COLUMNS)
+    assert len(lines) > 2
+    assert all(len(line.split(",")) == len(analysis.COLUMNS) for line in lines[1:])
+
+
+def check_png(path: Path) -> None:
+    data = path.read_bytes()
+    assert data.startswith(PNG_MAGIC) and len(data) > 1000
+
+
+# --- end to end -----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def run_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """``pneusim run`` of a short scenario, through a subprocess."""
+    tmp = tmp_path_factory.mktemp("run")
+    (tmp / "short.toml").write_text(SHORT, encoding="utf-8")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pneusim", "run", "short.toml", "--out", "out"],
+        cwd=tmp, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    return tmp / "out", proc.stdout
+
+
+def test_run_writes_documented_files(run_out: tuple[Path, str]) -> None:
+    out, _ = run_out
+    assert [p.name for p in files_under(out)] == ["run.png", "summary.json", "timeseries.csv"]
+    check_csv(out / "timeseries.csv")
+    check_png(out / "run.png")
+    summary = json.loads((out / "summary.json").read_text())
+    for key in SUMMARY_KEYS:
+        assert key in summary
+    assert summary["scenario"] == "short"
+    assert 0.0 < summary["extension_time_s"] < 1.0
+    assert 0.0 < summary["retraction_time_s"] < 1.0
+    assert summary["supply_air_kg"] > 0.0
+
+
+def test_run_prints_a_summary(run_out: tuple[Path, str]) -> None:
+    out, stdout = run_out
+    summary = json.loads((out / "summary.json").read_text())
+    assert f"{1e3 * summary['extension_time_s']:.1f} ms" in stdout
+    assert f"{1e3 * summary['retraction_time_s']:.1f} ms" in stdout
+    assert f"{summary['supply_air_nl']:.4g} NL" in stdout
+    assert f"{1e3 * summary['supply_air_kg']:.4g} g" in stdout
+    assert " J" in stdout and "cycle time" in stdout
+
+
+@pytest.fixture(scope="module")
+def compare_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """``pneusim compare`` of the reference task, in-process, at a looser tolerance."""
+    out = tmp_path_factory.mktemp("compare") / "out"
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        rc = main(["compare", "--out", str(out), "--set", "solver.rtol=1e-4"])
+    assert rc == 0
+    return out, stdout.getvalue()
+
+
+def test_compare_writes_documented_files(compare_out: tuple[Path, str]) -> None:
+    out, _ = compare_out
+    assert [str(p.relative_to(out)) for p in files_under(out)] == [
+        "bridging/summary.json", "bridging/timeseries.csv", "compare.png",
+        "plain/summary.json", "plain/timeseries.csv", "summary.json"]
+    check_csv(out / "plain" / "timeseries.csv")
+    check_csv(out / "bridging" / "timeseries.csv")
+    check_png(out / "compare.png")
+    summary = json.loads((out / "summary.json").read_text())
+    for key in (*SUMMARY_KEYS, "saving_percent", "saving_kg", "saving_nl"):
+        assert key in summary
+    for key in SUMMARY_KEYS:
+        assert f"plain_{key}" in summary and f"bridging_{key}" in summary
+    assert 0.0 < summary["saving_percent"] < 100.0
+    plain = json.loads((out / "plain" / "summary.json").read_text())
+    bridging = json.loads((out / "bridging" / "summary.json").read_text())
+    assert plain["scenario"] == "reference" and bridging["scenario"] == "reference-bridging"
+    assert summary["plain_supply_air_kg"] == pytest.approx(plain["supply_air_kg"])
+
+
+def test_compare_prints_side_by_side(compare_out: tuple[Path, str]) -> None:
+    out, stdout = compare_out
+    summary = json.loads((out / "summary.json").read_text())
+    assert "plain" in stdout and "bridging" in stdout
+    assert f"saving: {summary['saving_percent']:.1f} %" in stdout
+    row = next(line for line in stdout.splitlines() if line.startswith("extension time"))
+    assert f"{1e3 * summary['plain_extension_time_s']:.1f}" in row
+    assert f"{1e3 * summary['bridging_extension_time_s']:.1f}" in row
+
+
+# --- listings -------------------------------------------------------------------------
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"pneusim {pneusim.__version__}"
+
+
+def test_params_lists_every_parameter(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].split() == ["key", "unit", "default", "range", "description"]
+    keys = {line.split()[0] for line in lines[1:] if line.strip()}
+    for row in parameter_table() + files.option_table():
+        assert row["key"] in keys
+    cyl = next(line for line in lines if line.startswith("cylinder.D "))
+    assert "m" in cyl.split() and "0.032" in cyl and "> 0" in cyl and "bore" in cyl
+    assert "barg" in out
+
+
+def test_scenarios_lists_builtins_with_steps(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    assert "reference:" in out and "reference-bridging:" in out
+    assert "until x >= mid" in out and "bridge open" in out
+    assert "dwell-retracted" in out and "for 0.5 s" in out
+
+
+def test_help_exits_0(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "--help"]) == 0
+    assert "--set" in capsys.readouterr().out
+
+
+# --- bad input ------------------------------------------------------------------------
+
+def expect_error(capsys: pytest.CaptureFixture[str], argv: list[str], out: Path,
+                 needles: list[str]) -> str:
+    """Run ``argv``: exit 2, one error line naming ``needles``, no traceback, no files."""
+    rc = main(argv)
+    captured = capsys.readouterr()
+    assert rc == 2, captured
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("pneusim: error: ")
+    assert "Traceback" not in captured.err
+    for needle in needles:
+        assert needle in lines[0]
+    assert files_under(out) == []
+    return lines[0]
+
+
+BAD_PARAMS = [
+    ("missing", None, ["missing.toml", "no such file"]),
+    ("not-utf8", b"[cylinder]\nD = '\xff'\n", ["not-utf8.toml", "not UTF-8"]),
+    ("invalid", "[cylinder\nD = 1\n", ["invalid.toml", "invalid TOML", "line 1"]),
+    ("unknown-key", "[cylinder]\nbore = 1\n", ["unknown-key.toml", "cylinder.bore", "D, d"]),
+    ("unknown-part", "[piston]\nD = 1\n", ["unknown-part.toml", "piston", "cylinder"]),
+    ("wrong-type", "[cylinder]\nD = true\n", ["wrong-type.toml", "cylinder.D = true"]),
+    ("bad-value", "[cylinder]\nD = -0.01\n", ["bad-value.toml", "cylinder.D", "> 0"]),
+    ("bad-unit", "[cylinder]\nD = '7 bar'\n", ["bad-unit.toml", "cylinder.D", "bar"]),
+    ("bad-solver", "[solver]\nrtol = 1\n", ["bad-solver.toml", "solver.rtol"]),
+]
+
+
+@pytest.mark.parametrize(("name", "text", "needles"), BAD_PARAMS,
+                         ids=[case[0] for case in BAD_PARAMS])
+def test_bad_parameter_file(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str,
+                            text: str | bytes | None, needles: list[str]) -> None:
+    path = tmp_path / f"{name}.toml"
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    elif text is not None:
+        path.write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    expect_error(capsys, ["run", "--params", str(path), "--out", str(out)], out, needles)
+
+
+BAD_SCENARIO_FILES = [
+    ("step-value", SHORT.replace("valve = -1.0", "valve = -2.0"),
+     ["step-value.toml", "steps[2].valve", "[-1, 1]"]),
+    ("step-type", SHORT.replace("bridge = false", "bridge = 0"),
+     ["step-type.toml", "steps[0].bridge", "true"]),
+    ("step-key", SHORT.replace("timeout = 1.0", "timeout = 1.0\nwait = 1", 1),
+     ["step-key.toml", "steps[0].wait", "unknown key"]),
+    ("condition", SHORT.replace("x <= 0.08", "x < 0.08"),
+     ["condition.toml", "steps[2].until"]),
+    ("top-key", "colour = 'red'\n" + SHORT, ["top-key.toml", "colour", "steps"]),
+    ("carried", SHORT + "[parameters.cylinder]\nD = '-3 mm'\n",
+     ["carried.toml", "parameters.cylinder.D", "> 0"]),
+    ("outside", SHORT.replace('x = "80 mm"', 'x = "150 mm"'),
+     ["outside.toml", "initial.x", "stroke"]),
+]
+
+
+@pytest.mark.parametrize(("name", "text", "needles"), BAD_SCENARIO_FILES,
+                         ids=[case[0] for case in BAD_SCENARIO_FILES])
+def test_bad_scenario_file(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str,
+                           text: str, needles: list[str]) -> None:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    expect_error(capsys, ["run", str(path), "--out", str(out)], out, needles)
+    expect_error(capsys, ["compare", "--plain", str(path), "--out", str(out)], out, needles)
+
+
+@pytest.mark.parametrize(
+    ("argv", "needles"),
+    [
+        (["run", "referenc"], ["unknown scenario 'referenc'", "reference-bridging"]),
+        (["run", "nope.toml"], ["nope.toml", "no such file"]),
+        (["compare", "--bridging", "nope"], ["unknown scenario 'nope'"]),
+        (["run", "--set", "cylinder.D"], ["--set", "PART.NAME=VALUE"]),
+        (["run", "--set", "cylinder.bore=1"], ["--set", "cylinder.bore", "unknown"]),
+        (["run", "--set", "solver.atol=1"], ["--set", "solver.atol", "rtol"]),
+        (["run", "--set", "cylinder.D=7 bar"], ["--set", "cylinder.D", "bar"]),
+        (["run", "--set", "cylinder.d=40mm"], ["--set", "cylinder.d", "below the bore"]),
+        (["compare", "--set", "chamber.model=cold"], ["--set", "chamber.model", "thermal"]),
+    ],
+)
+def test_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str],
+                       needles: list[str]) -> None:
+    out = tmp_path / "out"
+    expect_error(capsys, [*argv, "--out", str(out)], out, needles)
+
+
+def test_layers_apply_in_order(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                               capsys: pytest.CaptureFixture[str]) -> None:
+    """--set is checked on the system that --params made (bore 50 mm admits a 40 mm rod)."""
+    seen = {}
+
+    def fake_simulate(system, scenario, options):
+        seen.update(system=system, options=options)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli.analysis, "simulate", fake_simulate)
+    params = tmp_path / "p.toml"
+    params.write_text("[cylinder]\nD = '50 mm'\n[solver]\nrtol = 1e-5\n", encoding="utf-8")
+    rc = main(["run", "--params", str(params), "--set", "cylinder.d=40 mm", "--set",
+               "supply.Ps=5 barg", "--out", str(tmp_path / "out")])
+    assert rc == 130
+    assert seen["system"].cylinder.D == pytest.approx(0.05)
+    assert seen["system"].cylinder.d == pytest.approx(0.04)
+    assert seen["system"].supply.Ps == pytest.approx(601325.0)
+    assert seen["options"].rtol == 1e-5
+
+
+def test_simulation_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "dwell.toml"
+    path.write_text(DWELL, encoding="utf-8")
+    out = tmp_path / "out"
+    expect_error(capsys, ["run", str(path), "--set", "solver.max_steps=3", "--out", str(out)],
+                 out, ["simulation failed", "more than 3 integration steps"])
+
+
+def test_output_path_is_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "taken"
+    target.write_text("keep")
+    expect_error(capsys, ["run", "--out", str(target)], tmp_path / "none", ["--out", "taken",
+                                                                             "not a directory"])
+    assert target.read_text() == "keep"
+
+
+@pytest.mark.parametrize("argv", [[], ["frobnicate"], ["run", "--bogus"], ["run", "a", "b"],
+                                  ["compare", "reference"]])
+def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "usage:" in err and "Traceback" not in err
+
+
+# --- interrupts -----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def dwell_result() -> analysis.Result:
+    return analysis.simulate(None, Scenario("dwell", (Step("wait", "dwell", duration=0.01),)))
+
+
+def test_interrupt_during_simulation(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli.analysis, "simulate", interrupted)
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_interrupt_while_writing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                 capsys: pytest.CaptureFixture[str], dwell_result,
+                                 command: str) -> None:
+    from pneusim import plots
+
+    def half_plot(*args) -> None:
+        Path(args[-1]).write_bytes(PNG_MAGIC)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli.analysis, "simulate", lambda *a: dwell_result)
+    monkeypatch.setattr(cli.analysis, "compare",
+                        lambda *a: (dwell_result, dwell_result, {"saving_percent": 0.0}))
+    monkeypatch.setattr(plots, "plot_run", half_plot)
+    monkeypatch.setattr(plots, "plot_compare", half_plot)
+    out = tmp_path / "out"
+    assert main([command, "--out", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_output_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                   capsys: pytest.CaptureFixture[str], dwell_result) -> None:
+    def disk_full(*args) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli.analysis, "simulate", lambda *a: dwell_result)
+    monkeypatch.setattr(files, "write_csv", disk_full)
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "cannot write" in err[0] and "No space left" in err[0]
+    assert not out.exists()

@@ -1,0 +1,539 @@
+"""Input and output: units, parameter and scenario files, --set, atomic writing."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pneusim import analysis, files
+from pneusim.files import UNITS, InputError
+from pneusim.params import ParameterError, System, parameter_table
+from pneusim.scenario import BUILTIN, Condition, Initial, Scenario, Step
+from pneusim.solver import SolverOptions
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def write(tmp_path: Path, name: str, text: str | bytes) -> Path:
+    path = tmp_path / name
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    else:
+        path.write_text(text, encoding="utf-8")
+    return path
+
+
+def one_line(exc: pytest.ExceptionInfo) -> str:
+    text = str(exc.value)
+    assert "\n" not in text
+    return text
+
+
+# --- units ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    ("text", "si", "expected"),
+    [
+        ("32 mm", "m", 0.032),
+        ("32mm", "m", 0.032),
+        ("  3.2   cm ", "m", 0.032),
+        ("50 um", "m", 5e-5),
+        ("0.2", "m", 0.2),
+        ("-0.5 m", "m", -0.5),
+        ("7 bar", "Pa", 7.0e5),
+        ("700 kPa", "Pa", 7.0e5),
+        ("0.7 MPa", "Pa", 7.0e5),
+        ("1013.25 mbar", "Pa", 101325.0),
+        ("6 barg", "Pa", 6.0e5 + 101325.0),
+        ("5 cm^3", "m^3", 5e-6),
+        ("5 ml", "m^3", 5e-6),
+        ("5000 mm^3", "m^3", 5e-6),
+        ("0.005 l", "m^3", 5e-6),
+        ("1 ms", "s", 1e-3),
+        ("2 us", "s", 2e-6),
+        ("20 degC", "K", 293.15),
+        ("-10 degC", "K", 263.15),
+        ("300 K", "K", 300.0),
+        ("20 g", "kg", 0.02),
+        ("0.5 kN", "N", 500.0),
+        ("1 mm/s", "m/s", 1e-3),
+        ("1.81e-5 Pa s", "Pa s", 1.81e-5),
+        ("1.81e-5 Pa  s", "Pa s", 1.81e-5),
+        ("0.0181 mPa s", "Pa s", 1.81e-5),
+        ("5.685 N/mm", "N/m", 5685.0),
+        ("21.1 N s/m", "N s/m", 21.1),
+        ("287 J/(kg K)", "J/(kg K)", 287.0),
+        ("30 W/(m^2 K)", "W/(m^2 K)", 30.0),
+    ],
+)
+def test_quantity_hand_values(text: str, si: str, expected: float) -> None:
+    assert files.quantity(text, si) == pytest.approx(expected, rel=1e-12)
+
+
+def test_gauge_uses_the_given_ambient() -> None:
+    assert files.quantity("6 barg", "Pa", ambient=1.0e5) == pytest.approx(7.0e5)
+    with pytest.raises(ValueError, match="gauge"):
+        files.quantity("6 barg", "Pa", ambient=None)
+
+
+@pytest.mark.parametrize(
+    ("text", "si", "match"),
+    [
+        ("7 bar", "m", "unit 'bar' measures Pa, not m"),
+        ("32 furlong", "m", "unknown unit 'furlong'"),
+        ("thirty", "m", "cannot read a number"),
+        ("0.5 mm", "-", "plain number"),
+        ("", "m", "cannot read a number"),
+    ],
+)
+def test_quantity_refuses(text: str, si: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        files.quantity(text, si)
+
+
+def test_every_parameter_unit_is_known_as_si() -> None:
+    units = {row["unit"] for row in parameter_table() + files.option_table()} - {"-"}
+    for unit in units:
+        assert unit in UNITS, unit
+        assert UNITS[unit] == files.Unit(unit, 1.0), unit
+
+
+def test_solver_options_table_matches_solver_options() -> None:
+    assert set(files.SOLVER_OPTIONS) == {f.name for f in dataclasses.fields(SolverOptions)}
+    rows = {r["key"]: r for r in files.option_table()}
+    assert rows["solver.rtol"]["default"] == SolverOptions().rtol
+
+
+# --- parameter files ------------------------------------------------------------------
+
+def test_load_parameters_flat_si(tmp_path: Path) -> None:
+    path = write(tmp_path, "p.toml", """
+[cylinder]
+D = 0.04
+L = "300 mm"
+V01 = "5 cm^3"
+[valve]
+p_w = 1.1e-3
+n_h = 8.0
+[supply]
+Ps = "6 barg"
+T = "20 degC"
+[gas]
+mu = "1.81e-5 Pa s"
+[chamber]
+model = "isothermal"
+[solver]
+rtol = 1e-5
+max_step = "1 ms"
+max_steps = 1e5
+method = "BDF"
+""")
+    over = files.load_parameters(path)
+    assert over == {
+        "cylinder.D": 0.04,
+        "cylinder.L": pytest.approx(0.3),
+        "cylinder.V01": pytest.approx(5e-6),
+        "valve.p_w": 1.1e-3,
+        "valve.n_h": 8,
+        "supply.Ps": pytest.approx(701325.0),
+        "supply.T": pytest.approx(293.15),
+        "gas.mu": pytest.approx(1.81e-5),
+        "chamber.model": "isothermal",
+        "solver.rtol": 1e-5,
+        "solver.max_step": pytest.approx(1e-3),
+        "solver.max_steps": 100000,
+        "solver.method": "BDF",
+    }
+    assert isinstance(over["solver.max_steps"], int)
+    system, options = files.build(over)
+    assert system.cylinder.D == 0.04
+    assert system.supply.Ps == pytest.approx(701325.0)
+    assert options.rtol == 1e-5 and options.max_steps == 100000 and options.method == "BDF"
+
+
+def test_gauge_refers_to_the_files_own_ambient(tmp_path: Path) -> None:
+    path = write(tmp_path, "p.toml", '[supply]\nPs = "6 barg"\n[ambient]\nPa = "1 bar"\n')
+    assert files.load_parameters(path)["supply.Ps"] == pytest.approx(7.0e5)
+
+
+def test_gauge_refers_to_the_base_ambient(tmp_path: Path) -> None:
+    path = write(tmp_path, "p.toml", '[supply]\nPs = "6 barg"\n')
+    base = System().with_overrides({"ambient.Pa": 0.9e5})
+    assert files.load_parameters(path, base)["supply.Ps"] == pytest.approx(6.9e5)
+
+
+def test_empty_parameter_file(tmp_path: Path) -> None:
+    assert files.load_parameters(write(tmp_path, "p.toml", "")) == {}
+
+
+def test_utf8_bom_accepted(tmp_path: Path) -> None:
+    path = write(tmp_path, "p.toml", "\ufeff[cylinder]\nD = 0.04\n".encode())
+    assert files.load_parameters(path) == {"cylinder.D": 0.04}
+
+
+@pytest.mark.parametrize(
+    ("text", "needles"),
+    [
+        ("[cylinder]\nX = 1\n", ["cylinder.X", "unknown parameter", "D, d, L"]),
+        ("[cylindr]\nD = 1\n", ["cylindr", "unknown part", "cylinder", "solver"]),
+        ("cylinder = 3\n", ["cylinder", "expected a table"]),
+        ("[cylinder]\nD = true\n", ["cylinder.D = true", "expected a number in m"]),
+        ("[cylinder]\nD = [1, 2]\n", ["cylinder.D = an array", "expected a number"]),
+        ("[cylinder]\nD = \"7 bar\"\n", ["cylinder.D", "'bar' measures Pa, not m", "mm"]),
+        ("[cylinder]\nD = \"32 mmm\"\n", ["cylinder.D", "unknown unit 'mmm'"]),
+        ("[cylinder]\nD = -0.01\n", ["cylinder.D = -0.01 m", "must be > 0"]),
+        ("[cylinder]\nD = \"-10 mm\"\n", ["cylinder.D", "must be > 0", "given as '-10 mm'"]),
+        ("[cylinder]\nd = 0.04\n", ["cylinder.d", "must be below the bore"]),
+        ("[valve]\nn_h = 2.5\n", ["valve.n_h", "integer"]),
+        ("[chamber]\nmodel = \"cold\"\n", ["chamber.model", "thermal"]),
+        ("[chamber]\nmodel = 1\n", ["chamber.model = 1", "expected a string"]),
+        ("[ambient]\nPa = \"1 barg\"\n", ["ambient.Pa", "gauge"]),
+        ("[supply]\nPs = \"0.5 bar\"\n", ["supply.Ps", "must exceed ambient.Pa"]),
+        ("[solver]\nrtol = 0.5\n", ["solver.rtol", "< 0.1"]),
+        ("[solver]\natol = 1e-9\n", ["solver.atol", "unknown parameter", "rtol"]),
+        ("[solver]\nmethod = \"Euler\"\n", ["solver.method", "Radau"]),
+        ("[solver]\nmax_step = \"1 bar\"\n", ["solver.max_step", "measures Pa, not s"]),
+        ("[cylinder\nD = 1\n", ["invalid TOML", "line 1"]),
+        ("[cylinder]\nD = 1\nD = 2\n", ["invalid TOML"]),
+    ],
+)
+def test_load_parameters_errors(tmp_path: Path, text: str, needles: list[str]) -> None:
+    path = write(tmp_path, "bad.toml", text)
+    with pytest.raises(InputError) as exc:
+        files.load_parameters(path)
+    message = one_line(exc)
+    assert message.startswith(f"{path}: ")
+    for needle in needles:
+        assert needle in message
+
+
+def test_load_parameters_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="no such file") as exc:
+        files.load_parameters(tmp_path / "nope.toml")
+    assert "nope.toml" in one_line(exc)
+
+
+def test_load_parameters_directory(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="directory"):
+        files.load_parameters(tmp_path)
+
+
+def test_load_parameters_not_utf8(tmp_path: Path) -> None:
+    path = write(tmp_path, "latin1.toml", '[cylinder]\nD = "32 mm" # \xe9\n'.encode("latin-1"))
+    with pytest.raises(InputError, match="not UTF-8") as exc:
+        files.load_parameters(path)
+    assert "latin1.toml" in one_line(exc)
+
+
+def test_input_error_is_a_value_error() -> None:
+    assert issubclass(InputError, ValueError)
+
+
+# --- --set ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("true", True), ("False", False), ("3", 3), ("-2", -2), ("1e-3", 1e-3), (" 0.5 ", 0.5),
+     ("32 mm", "32 mm"), ("isothermal", "isothermal")],
+)
+def test_parse_value(text: str, value: object) -> None:
+    got = files.parse_value(text)
+    assert got == value and type(got) is type(value)
+
+
+def test_parse_set() -> None:
+    over = files.parse_set(["cylinder.D=40 mm", "supply.Ps = 6 barg", "chamber.model=polytropic",
+                            "solver.rtol=1e-7", "valve.n_h=4", "cylinder.D=0.05"])
+    assert over == {
+        "cylinder.D": 0.05,
+        "supply.Ps": pytest.approx(701325.0),
+        "chamber.model": "polytropic",
+        "solver.rtol": 1e-7,
+        "valve.n_h": 4,
+    }
+
+
+def test_parse_set_layers_on_a_base() -> None:
+    base = System().with_overrides({"cylinder.D": 0.05})
+    assert files.parse_set(["cylinder.d=40mm"], base) == {"cylinder.d": pytest.approx(0.04)}
+    with pytest.raises(InputError, match="must be below the bore"):
+        files.parse_set(["cylinder.d=40mm"])
+
+
+@pytest.mark.parametrize(
+    ("items", "needles"),
+    [
+        (["cylinder.D"], ["--set", "cylinder.D", "PART.NAME=VALUE"]),
+        (["=3"], ["--set", "PART.NAME=VALUE"]),
+        (["cylinder.Q=1"], ["--set", "cylinder.Q", "unknown parameter", "D, d"]),
+        (["D=1"], ["--set", "'D'", "PART.NAME"]),
+        (["solver.atol=1"], ["--set", "solver.atol", "unknown solver option", "rtol"]),
+        (["cylinder.D=true"], ["--set", "cylinder.D = true", "expected a number"]),
+        (["cylinder.D=7 bar"], ["--set", "cylinder.D", "measures Pa, not m"]),
+        (["chamber.model=3"], ["--set", "chamber.model = '3'", "thermal"]),
+        (["solver.max_steps=0"], ["--set", "solver.max_steps", ">= 1"]),
+    ],
+)
+def test_parse_set_errors(items: list[str], needles: list[str]) -> None:
+    with pytest.raises(InputError) as exc:
+        files.parse_set(items)
+    message = one_line(exc)
+    for needle in needles:
+        assert needle in message
+
+
+def test_build() -> None:
+    system, options = files.build({"cylinder.D": 0.04, "solver.rtol": 1e-5})
+    assert system.cylinder.D == 0.04 and system.cylinder.d == System().cylinder.d
+    assert options == dataclasses.replace(SolverOptions(), rtol=1e-5)
+    assert files.build({}) == (System(), SolverOptions())
+    with pytest.raises(ParameterError, match="cylinder.D"):
+        files.build({"cylinder.D": -1.0})
+    with pytest.raises(ParameterError, match="solver.nope"):
+        files.build({"solver.nope": 1.0})
+
+
+# --- scenario files -------------------------------------------------------------------
+
+SCENARIO = """
+name = "my-task"
+description = "bridge, extend, dwell"
+locked = false
+[initial]
+x = "retracted"
+P1 = "ambient"
+P2 = "5 barg"
+x_s = 0.0
+[[steps]]
+name = "bridge"
+phase = "extend"
+valve = 0.0
+bridge = true
+until = "x >= mid"
+timeout = 5.0
+[[steps]]
+name = "extend"
+phase = "extend"
+valve = 1
+bridge = false
+until = "x >= extended - 0.0005"
+[[steps]]
+name = "dwell"
+phase = "dwell"
+duration = "500 ms"
+[parameters.cylinder]
+D = "40 mm"
+[parameters.ambient]
+Pa = 100000
+[parameters.solver]
+rtol = 1e-5
+"""
+
+
+def test_load_scenario(tmp_path: Path) -> None:
+    scenario, over = files.load_scenario(write(tmp_path, "task.toml", SCENARIO))
+    assert over == {"cylinder.D": pytest.approx(0.04), "ambient.Pa": 1e5, "solver.rtol": 1e-5}
+    assert scenario.name == "my-task"
+    assert scenario.description == "bridge, extend, dwell"
+    assert scenario.locked is False
+    assert scenario.initial == Initial(x="retracted", P1="ambient", P2=6.0e5, x_s=0.0)
+    assert scenario.steps == (
+        Step("bridge", "extend", valve=0.0, bridge=True, until=Condition.parse("x >= mid"),
+             timeout=5.0),
+        Step("extend", "extend", valve=1.0, bridge=False,
+             until=Condition.parse("x >= extended - 0.0005")),
+        Step("dwell", "dwell", duration=0.5),
+    )
+
+
+def test_load_scenario_defaults_and_units(tmp_path: Path) -> None:
+    path = write(tmp_path, "quick.toml", """
+[initial]
+x = "-50 mm"
+P1 = "2 bar"
+T1 = "30 degC"
+[[steps]]
+duration = 0.1
+""")
+    scenario, over = files.load_scenario(path)
+    assert over == {}
+    assert scenario.name == "quick"
+    assert scenario.steps == (Step("step0", "other", duration=0.1),)
+    assert scenario.initial.x == pytest.approx(-0.05)
+    assert scenario.initial.P1 == pytest.approx(2e5)
+    assert scenario.initial.T1 == pytest.approx(303.15)
+    assert scenario.initial.P2 == "supply"
+
+
+def test_readme_scenario_example_loads(tmp_path: Path) -> None:
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    if not readme.exists():
+        pytest.skip("no README")
+    blocks = readme.read_text(encoding="utf-8").split("```toml\n")[1:]
+    examples = [b.split("```")[0] for b in blocks if "[[steps]]" in b]
+    if not examples:
+        pytest.skip("no scenario example in the README")
+    for i, text in enumerate(examples):
+        scenario, _ = files.load_scenario(write(tmp_path, f"readme{i}.toml", text))
+        assert scenario.steps
+
+
+BAD_SCENARIOS = [
+    ("steps = []\nname = 'x'\n", ["steps", "one or more"]),
+    ("name = 'x'\n", ["steps", "missing"]),
+    ("steps = 3\n", ["steps = 3", "[[steps]]"]),
+    ("nme = 'x'\n[[steps]]\nduration = 1\n", ["nme", "unknown key", "name, description"]),
+    ("name = 3\n[[steps]]\nduration = 1\n", ["name = 3", "string"]),
+    ("locked = 'yes'\n[[steps]]\nduration = 1\n", ["locked", "true or false"]),
+    ("[initial]\ny = 1\n[[steps]]\nduration = 1\n", ["initial.y", "unknown key", "x, v, P1"]),
+    ("[initial]\nx = 'top'\n[[steps]]\nduration = 1\n", ["initial.x", "retracted"]),
+    ("[initial]\nx = '5 bar'\n[[steps]]\nduration = 1\n", ["initial.x", "measures Pa, not m"]),
+    ("[initial]\nP1 = -5.0\n[[steps]]\nduration = 1\n", ["initial.P1", "> 0"]),
+    ("initial = 2\n[[steps]]\nduration = 1\n", ["initial = 2", "[initial]"]),
+    ("[[steps]]\nduration = 1\n[[steps]]\nduration = 1\n[[steps]]\nvalve = 1.5\nduration = 1\n",
+     ["steps[2].valve", "[-1, 1]"]),
+    ("[[steps]]\nvalve = 'open'\nduration = 1\n", ["steps[0].valve", "plain number"]),
+    ("[[steps]]\nvalve = true\nduration = 1\n", ["steps[0].valve = true", "number"]),
+    ("[[steps]]\nbridge = 'yes'\nduration = 1\n", ["steps[0].bridge", "true (open)"]),
+    ("[[steps]]\nphase = 'up'\nduration = 1\n", ["steps[0].phase", "extend, retract"]),
+    ("[[steps]]\nname = ''\nduration = 1\n", ["steps[0]", "non-empty"]),
+    ("[[steps]]\nname = 3\nduration = 1\n", ["steps[0].name = 3", "string"]),
+    ("[[steps]]\nduration = -1\n", ["steps[0].duration", ">= 0"]),
+    ("[[steps]]\nduration = '1 mm'\n", ["steps[0].duration", "measures m, not s"]),
+    ("[[steps]]\nuntil = 'x >= mid'\ntimeout = 0\n", ["steps[0].timeout", "> 0"]),
+    ("[[steps]]\nuntil = 'q >= 3'\n", ["steps[0].until", "signal 'q'"]),
+    ("[[steps]]\nuntil = 'x == 3'\n", ["steps[0].until", "SIGNAL OP VALUE"]),
+    ("[[steps]]\nuntil = 3\n", ["steps[0].until = 3", "condition string"]),
+    ("[[steps]]\nvalve = 1\n", ["steps[0]", "exactly one of 'duration' and 'until'"]),
+    ("[[steps]]\nduration = 1\nuntil = 'x >= mid'\n", ["steps[0]", "exactly one"]),
+    ("[[steps]]\nduration = 1\ncolour = 'red'\n", ["steps[0].colour", "unknown key", "valve"]),
+    ("[[steps]]\nduration = 1\n[parameters.cylinder]\nD = -1\n",
+     ["parameters.cylinder.D", "> 0"]),
+    ("[[steps]]\nduration = 1\n[parameters]\nD = 1\n", ["parameters.D", "unknown part"]),
+    ("[[steps]]\nduration = 1\n[parameters.cylinder]\nQ = 1\n",
+     ["parameters.cylinder.Q", "unknown parameter"]),
+    ("[[steps]\n", ["invalid TOML"]),
+]
+
+
+@pytest.mark.parametrize(("text", "needles"), BAD_SCENARIOS)
+def test_load_scenario_errors(tmp_path: Path, text: str, needles: list[str]) -> None:
+    path = write(tmp_path, "bad.toml", text)
+    with pytest.raises(InputError) as exc:
+        files.load_scenario(path)
+    message = one_line(exc)
+    assert message.startswith(f"{path}: ")
+    for needle in needles:
+        assert needle in message
+
+
+def test_resolve_scenario(tmp_path: Path) -> None:
+    for name in BUILTIN:
+        scenario, over = files.resolve_scenario(name)
+        assert isinstance(scenario, Scenario) and scenario.name == name and over == {}
+    assert files.resolve_scenario("reference-bridging")[0].bridges
+    path = write(tmp_path, "task.toml", SCENARIO)
+    assert files.resolve_scenario(path)[0].name == "my-task"
+    assert files.resolve_scenario(str(path))[0].name == "my-task"
+    with pytest.raises(InputError, match="unknown scenario 'referenc'.*reference-bridging"):
+        files.resolve_scenario("referenc")
+    with pytest.raises(InputError, match="no such file"):
+        files.resolve_scenario(tmp_path / "missing.toml")
+
+
+# --- output ---------------------------------------------------------------------------
+
+def test_jsonable() -> None:
+    data = {"a": np.float64(1.5), "b": np.int64(3), "c": None, "d": math.nan, "e": [np.inf],
+            "f": np.array([1.0, 2.0]), "g": np.bool_(True), 1: "x"}
+    assert files.jsonable(data) == {"a": 1.5, "b": 3, "c": None, "d": None, "e": [None],
+                                    "f": [1.0, 2.0], "g": True, "1": "x"}
+    assert type(files.jsonable(np.int64(3))) is int
+
+
+@pytest.fixture(scope="module")
+def short_results() -> tuple[analysis.Result, analysis.Result, dict]:
+    """Two runs of a few tens of milliseconds, and their comparison."""
+    plain = Scenario("plain", (Step("charge", "extend", valve=1.0, duration=0.02),))
+    bridging = Scenario("bridging", (Step("bridge", "extend", valve=0.0, bridge=True,
+                                          duration=0.02),))
+    return analysis.compare(None, bridging, plain)
+
+
+def test_write_outputs_run(tmp_path: Path, short_results) -> None:
+    plain, _, _ = short_results
+    written = files.write_outputs(plain, tmp_path / "out")
+    out = tmp_path / "out"
+    assert sorted(p.name for p in out.iterdir()) == ["run.png", "summary.json",
+                                                      "timeseries.csv"]
+    assert set(written) == set(out.iterdir())
+    header = (out / "timeseries.csv").read_text().splitlines()[0]
+    assert header.split(",") == list(analysis.COLUMNS)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["supply_air_kg"] == pytest.approx(plain.summary["supply_air_kg"])
+    assert summary["retraction_time_s"] is None
+    assert (out / "run.png").read_bytes().startswith(PNG_MAGIC)
+
+
+def test_write_outputs_compare(tmp_path: Path, short_results) -> None:
+    files.write_outputs(short_results, tmp_path)
+    names = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
+    assert names == ["bridging/summary.json", "bridging/timeseries.csv", "compare.png",
+                     "plain/summary.json", "plain/timeseries.csv", "summary.json"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["saving_percent"] == pytest.approx(short_results[2]["saving_percent"])
+    assert (tmp_path / "compare.png").read_bytes().startswith(PNG_MAGIC)
+
+
+def test_write_outputs_without_plots(tmp_path: Path, short_results) -> None:
+    files.write_outputs(short_results[0], tmp_path, plots=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json", "timeseries.csv"]
+
+
+@pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
+def test_write_files_leaves_nothing_half_written(tmp_path: Path, error: type) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.txt").write_text("old")
+
+    def fail(path: Path) -> None:
+        path.write_text("half")
+        raise error("stop")
+
+    writers = {"a.txt": lambda p: p.write_text("new"), "sub/b.txt": lambda p: p.write_text("b"),
+               "c.txt": fail}
+    with pytest.raises(error):
+        files.write_files(out, writers)
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]
+    assert (out / "a.txt").read_text() == "old"
+
+
+def test_write_files_removes_directories_it_made(tmp_path: Path) -> None:
+    def fail(path: Path) -> None:
+        raise OSError("disk full")
+
+    with pytest.raises(OSError):
+        files.write_files(tmp_path / "new" / "deeper", {"x/y.txt": fail})
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_write_files_replaces_complete_files(tmp_path: Path) -> None:
+    (tmp_path / "a.txt").write_text("old")
+    written = files.write_files(tmp_path, {"a.txt": lambda p: p.write_text("new")})
+    assert written == [tmp_path / "a.txt"]
+    assert (tmp_path / "a.txt").read_text() == "new"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+
+
+def test_check_output_dir(tmp_path: Path) -> None:
+    files.check_output_dir(tmp_path / "new" / "dir")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(InputError, match="not a directory"):
+        files.check_output_dir(tmp_path / "file")
+    with pytest.raises(InputError, match="not a directory"):
+        files.check_output_dir(tmp_path / "file" / "sub")

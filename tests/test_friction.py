@@ -1,0 +1,198 @@
+"""Stick-slip (Karnopp) friction of Fig. 3: forces, accelerations, events, mode changes.
+
+Reference piston values (REFERENCE_SYSTEM.md): F_stick = 40 N, F_slip = 25 N,
+dV = 1 mm/s, moving mass M_L + M_p = 2.3 kg; stops at x = -0.1 m and +0.1 m.
+"""
+
+import pytest
+
+from pneusim.friction import (
+    BAND,
+    HELD,
+    INACTIVE,
+    LOCKED,
+    N_EVENTS,
+    SLIP,
+    acceleration,
+    event_values,
+    friction_force,
+    karnopp_force,
+    settle,
+    transition,
+)
+
+F_STICK = 40.0
+F_SLIP = 25.0
+DV = 1.0e-3
+M = 2.3
+X_LO, X_HI = -0.1, 0.1
+
+
+def test_friction_force_per_mode():
+    # SLIP: F_slip sign(v), independent of F_net
+    assert friction_force(SLIP, 1.0, 0.2, 100.0, F_STICK, F_SLIP) == 25.0
+    assert friction_force(SLIP, 1.0, -0.2, 100.0, F_STICK, F_SLIP) == -25.0
+    # BAND: F_stick in the breakaway direction s
+    assert friction_force(BAND, 1.0, 0.5e-3, 55.0, F_STICK, F_SLIP) == 40.0
+    assert friction_force(BAND, -1.0, -0.5e-3, -55.0, F_STICK, F_SLIP) == -40.0
+    # HELD and LOCKED: friction balances F_net up to F_stick; a stop or the lock takes the
+    # rest (-300 N against a stop: 40 N friction, 260 N from the stop)
+    assert friction_force(HELD, 1.0, 0.0, 33.0, F_STICK, F_SLIP) == 33.0
+    assert friction_force(HELD, 1.0, 0.0, 300.0, F_STICK, F_SLIP) == 40.0
+    assert friction_force(LOCKED, 1.0, 0.0, -300.0, F_STICK, F_SLIP) == -40.0
+
+
+def test_acceleration_per_mode():
+    # HELD / LOCKED: 0 whatever the force
+    assert acceleration(HELD, 1.0, 0.0, 35.0, F_STICK, F_SLIP, M) == 0.0
+    assert acceleration(LOCKED, 1.0, 0.0, 500.0, F_STICK, F_SLIP, M) == 0.0
+    # BAND, s = +1, F_net = 52 N: (52 - 40) / 2.3 = 5.2173913 m/s^2
+    assert acceleration(BAND, 1.0, 0.3e-3, 52.0, F_STICK, F_SLIP, M) == pytest.approx(
+        12.0 / 2.3, rel=1e-12
+    )
+    # SLIP forwards, F_net = 100 N: (100 - 25) / 2.3 = 32.608696 m/s^2
+    assert acceleration(SLIP, 1.0, 0.05, 100.0, F_STICK, F_SLIP, M) == pytest.approx(
+        75.0 / 2.3, rel=1e-12
+    )
+    # SLIP backwards with a forward force of 10 N: (10 + 25) / 2.3 = 15.217391 m/s^2
+    assert acceleration(SLIP, -1.0, -0.05, 10.0, F_STICK, F_SLIP, M) == pytest.approx(
+        35.0 / 2.3, rel=1e-12
+    )
+    # SLIP forwards with no force: decelerates at F_slip / M = 10.869565 m/s^2
+    assert acceleration(SLIP, 1.0, 0.05, 0.0, F_STICK, F_SLIP, M) == pytest.approx(
+        -25.0 / 2.3, rel=1e-12
+    )
+
+
+def test_karnopp_force_inside_and_outside_band():
+    # inside |v| < dV: F_net saturated at +-F_stick
+    assert karnopp_force(0.0, 30.0, F_STICK, F_SLIP, DV) == 30.0
+    assert karnopp_force(0.5e-3, -39.0, F_STICK, F_SLIP, DV) == -39.0
+    assert karnopp_force(0.0, 70.0, F_STICK, F_SLIP, DV) == 40.0
+    assert karnopp_force(-0.9e-3, -70.0, F_STICK, F_SLIP, DV) == -40.0
+    # outside (|v| >= dV): F_slip sign(v), regardless of F_net
+    assert karnopp_force(DV, 70.0, F_STICK, F_SLIP, DV) == 25.0
+    assert karnopp_force(0.3, -70.0, F_STICK, F_SLIP, DV) == 25.0
+    assert karnopp_force(-0.3, 70.0, F_STICK, F_SLIP, DV) == -25.0
+
+
+def test_mode_forces_agree_with_karnopp_function():
+    # sliding: the SLIP force is Karnopp's outside the band
+    for v in (DV, 0.01, -0.01, -0.5):
+        assert friction_force(SLIP, 1.0, v, 12.0, F_STICK, F_SLIP) == karnopp_force(
+            v, 12.0, F_STICK, F_SLIP, DV
+        )
+    # held with |F_net| <= F_stick: Karnopp at v = 0
+    for F in (-40.0, -10.0, 0.0, 39.9):
+        assert friction_force(HELD, 1.0, 0.0, F, F_STICK, F_SLIP) == karnopp_force(
+            0.0, F, F_STICK, F_SLIP, DV
+        )
+    # breaking away (s F_net > F_stick): the saturated Karnopp force
+    assert friction_force(BAND, 1.0, 0.2e-3, 60.0, F_STICK, F_SLIP) == karnopp_force(
+        0.2e-3, 60.0, F_STICK, F_SLIP, DV
+    )
+
+
+def test_event_values_held():
+    # free on both sides, F_net = 50 N: forward breakaway g0 = 50 - 40 = 10 (crossed),
+    # backward g1 = -50 - 40 = -90
+    g = event_values(HELD, 1.0, 0.0, 0.0, 50.0, X_LO, X_HI, F_STICK, DV)
+    assert len(g) == N_EVENTS
+    assert g == [10.0, -90.0, INACTIVE, INACTIVE, INACTIVE]
+    # F_net = -45 N: g0 = -85, g1 = 45 - 40 = 5
+    g = event_values(HELD, 1.0, 0.0, 0.0, -45.0, X_LO, X_HI, F_STICK, DV)
+    assert g[:2] == [-85.0, 5.0]
+    # resting at the upper stop: it cannot break away forwards (into the stop)
+    g = event_values(HELD, 1.0, X_HI, 0.0, 500.0, X_LO, X_HI, F_STICK, DV)
+    assert g[0] == INACTIVE and g[1] == pytest.approx(-540.0)
+    # resting at the lower stop: no backward breakaway
+    g = event_values(HELD, 1.0, X_LO, 0.0, -500.0, X_LO, X_HI, F_STICK, DV)
+    assert g[1] == INACTIVE and g[0] == pytest.approx(-540.0)
+
+
+def test_event_values_band():
+    # s = +1, v = 0.4 mm/s, F_net = 45 N, x = 0.02 m
+    g = event_values(BAND, 1.0, 0.02, 0.4e-3, 45.0, X_LO, X_HI, F_STICK, DV)
+    assert g[0] == pytest.approx(0.4e-3 - 1e-3)  # reach +dV
+    assert g[1] == pytest.approx(-0.4e-3 - 1e-3)  # reach -dV
+    assert g[2] == pytest.approx(40.0 - 45.0)  # sticks when s F_net falls to F_stick
+    assert g[3] == pytest.approx(0.02 - 0.1)  # upper stop
+    assert g[4] == pytest.approx(-0.1 - 0.02)  # lower stop
+    # s = -1 with F_net = -38 N: s F_net = 38 < 40, the stick event has crossed (+2)
+    g = event_values(BAND, -1.0, 0.0, -0.2e-3, -38.0, X_LO, X_HI, F_STICK, DV)
+    assert g[2] == pytest.approx(2.0)
+
+
+def test_event_values_slip_and_locked():
+    # SLIP: only |v| falling to dV and the stops
+    g = event_values(SLIP, 1.0, 0.05, 0.02, 100.0, X_LO, X_HI, F_STICK, DV)
+    assert g[0] == pytest.approx(1e-3 - 0.02)
+    assert g[1] == INACTIVE and g[2] == INACTIVE
+    assert g[3] == pytest.approx(0.05 - 0.1) and g[4] == pytest.approx(-0.1 - 0.05)
+    g = event_values(SLIP, -1.0, 0.05, -0.02, 100.0, X_LO, X_HI, F_STICK, DV)
+    assert g[0] == pytest.approx(1e-3 - 0.02)
+    # at the band edge the event is at zero
+    g = event_values(SLIP, 1.0, 0.0, DV, 0.0, X_LO, X_HI, F_STICK, DV)
+    assert g[0] == 0.0
+    # LOCKED: nothing can happen
+    assert event_values(LOCKED, 1.0, 0.0, 0.0, 1e4, X_LO, X_HI, F_STICK, DV) == [INACTIVE] * 5
+
+
+def test_event_values_reuses_output_list():
+    out = [123.0] * N_EVENTS
+    g = event_values(SLIP, 1.0, 0.0, 0.5, 0.0, X_LO, X_HI, F_STICK, DV, out)
+    assert g is out
+    assert out[1] == INACTIVE and out[2] == INACTIVE and out[0] == pytest.approx(1e-3 - 0.5)
+
+
+def test_transition_from_held_breaks_away():
+    assert transition(HELD, 1.0, 0, 0.0, 50.0, F_STICK) == (BAND, 1.0, False)
+    assert transition(HELD, 1.0, 1, 0.0, -50.0, F_STICK) == (BAND, -1.0, False)
+
+
+def test_transition_from_band():
+    # reaching +-dV: slides, keeps its direction
+    assert transition(BAND, 1.0, 0, DV, 50.0, F_STICK) == (SLIP, 1.0, False)
+    assert transition(BAND, -1.0, 1, -DV, -50.0, F_STICK) == (SLIP, -1.0, False)
+    # force fell back to F_stick: sticks, velocity set to 0
+    mode, _, stop = transition(BAND, 1.0, 2, 0.3e-3, 40.0, F_STICK)
+    assert (mode, stop) == (HELD, True)
+    # reaching a stop: held there, velocity set to 0
+    mode, _, stop = transition(BAND, 1.0, 3, 0.3e-3, 50.0, F_STICK)
+    assert (mode, stop) == (HELD, True)
+
+
+def test_transition_from_slip():
+    # |v| fell to dV with |F_net| <= F_stick: sticks (v -> 0)
+    mode, _, stop = transition(SLIP, 1.0, 0, DV, 30.0, F_STICK)
+    assert (mode, stop) == (HELD, True)
+    mode, _, stop = transition(SLIP, 1.0, 0, DV, -40.0, F_STICK)  # |F_net| = F_stick: sticks
+    assert (mode, stop) == (HELD, True)
+    # |F_net| > F_stick: re-enters the band in F_net's direction, velocity kept
+    assert transition(SLIP, 1.0, 0, DV, 45.0, F_STICK) == (BAND, 1.0, False)
+    assert transition(SLIP, 1.0, 0, DV, -45.0, F_STICK) == (BAND, -1.0, False)
+    # a stop while sliding: held, v -> 0
+    for ev in (3, 4):
+        mode, _, stop = transition(SLIP, 1.0, ev, 0.5, 100.0, F_STICK)
+        assert (mode, stop) == (HELD, True)
+
+
+def test_transition_locked_is_final():
+    assert transition(LOCKED, 1.0, 0, 0.0, 1e4, F_STICK) == (LOCKED, 1.0, False)
+
+
+def test_settle():
+    # held, free, |F_net| > F_stick: breaks away at once in F_net's direction
+    assert settle(HELD, 1.0, 0.0, 41.0, X_LO, X_HI, F_STICK) == (BAND, 1.0)
+    assert settle(HELD, 1.0, 0.0, -41.0, X_LO, X_HI, F_STICK) == (BAND, -1.0)
+    # |F_net| <= F_stick: stays held
+    assert settle(HELD, 1.0, 0.0, 40.0, X_LO, X_HI, F_STICK) == (HELD, 1.0)
+    assert settle(HELD, -1.0, 0.0, -12.0, X_LO, X_HI, F_STICK) == (HELD, -1.0)
+    # pushed into the stop it rests on: stays held; pulled away from it: breaks away
+    assert settle(HELD, 1.0, X_HI, 500.0, X_LO, X_HI, F_STICK) == (HELD, 1.0)
+    assert settle(HELD, 1.0, X_LO, -500.0, X_LO, X_HI, F_STICK) == (HELD, 1.0)
+    assert settle(HELD, 1.0, X_HI, -500.0, X_LO, X_HI, F_STICK) == (BAND, -1.0)
+    assert settle(HELD, 1.0, X_LO, 500.0, X_LO, X_HI, F_STICK) == (BAND, 1.0)
+    # other modes are left alone
+    assert settle(SLIP, 1.0, 0.0, 500.0, X_LO, X_HI, F_STICK) == (SLIP, 1.0)
+    assert settle(LOCKED, 1.0, 0.0, 500.0, X_LO, X_HI, F_STICK) == (LOCKED, 1.0)

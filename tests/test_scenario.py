@@ -1,0 +1,237 @@
+"""Scenarios: condition parsing, step and initial-state validation, the reference task."""
+
+import pytest
+
+from pneusim.params import System
+from pneusim.scenario import (
+    BUILTIN,
+    STROKE_END,
+    Condition,
+    Initial,
+    Scenario,
+    ScenarioError,
+    Step,
+    reference_task,
+)
+
+SYS = System()  # L = 0.2 m, Ps = 7e5 Pa, Pa = 101325 Pa
+
+
+@pytest.mark.parametrize(
+    ("text", "signal", "op", "ref", "offset", "threshold"),
+    [
+        ("x >= 0.05", "x", ">=", None, 0.05, 0.05),
+        ("x <= -0.05", "x", "<=", None, -0.05, -0.05),
+        ("  x>=0.05  ", "x", ">=", None, 0.05, 0.05),
+        ("speed falls_below 0.01", "speed", "falls_below", None, 0.01, 0.01),
+        ("v rises_above -2e-3", "v", "rises_above", None, -2e-3, -2e-3),
+        ("dP rises_above 1e5", "dP", "rises_above", None, 1e5, 1e5),
+        ("P1 >= 5e5", "P1", ">=", None, 5e5, 5e5),
+        ("x_s >= 1e-3", "x_s", ">=", None, 1e-3, 1e-3),
+        # references: extended = +L/2 = 0.1, retracted = -0.1, mid = 0,
+        # supply = 7e5, ambient = 101325
+        ("x >= extended - 0.0005", "x", ">=", "extended", -0.0005, 0.0995),
+        ("x <= retracted + 0.0005", "x", "<=", "retracted", 0.0005, -0.0995),
+        ("x >= extended-5e-4", "x", ">=", "extended", -5e-4, 0.0995),
+        ("x >= mid", "x", ">=", "mid", 0.0, 0.0),
+        ("P1 >= supply - 50000", "P1", ">=", "supply", -50000.0, 650000.0),
+        ("P2 <= ambient", "P2", "<=", "ambient", 0.0, 101325.0),
+        ("P2 rises_above ambient + 1e5", "P2", "rises_above", "ambient", 1e5, 201325.0),
+    ],
+)
+def test_condition_parse(text, signal, op, ref, offset, threshold):
+    c = Condition.parse(text)
+    assert (c.signal, c.op, c.ref) == (signal, op, ref)
+    assert c.offset == pytest.approx(offset, rel=1e-15)
+    assert c.threshold(SYS) == pytest.approx(threshold, rel=1e-12, abs=1e-15)
+
+
+def test_condition_threshold_follows_the_system():
+    c = Condition.parse("x >= extended - 0.0005")
+    # a 300 mm stroke: 0.15 - 0.0005 = 0.1495
+    assert c.threshold(SYS.with_overrides({"cylinder.L": 0.3})) == pytest.approx(0.1495)
+    # a 5 bar supply: 5e5 - 5e4 = 4.5e5
+    c = Condition.parse("P1 >= supply - 50000")
+    assert c.threshold(SYS.with_overrides({"supply.Ps": 5e5})) == pytest.approx(4.5e5)
+
+
+def test_condition_str_round_trips():
+    for text in ("x >= extended - 0.0005", "x <= retracted + 0.0005", "x >= mid",
+                 "speed falls_below 0.01", "P1 >= supply - 50000"):
+        c = Condition.parse(text)
+        assert Condition.parse(str(c)) == c
+    assert str(Condition.parse("x >= extended - 0.0005")) == "x >= extended - 0.0005"
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "y >= 1",  # unknown signal
+        "x > 1",  # unknown operator
+        "x == 1",
+        "x falls 0.1",
+        "x >= ",  # no value
+        "x >=",
+        ">= 1",  # no signal
+        "x >= banana",  # unknown reference
+        "x >= extended * 2",  # not ref +- number
+        "x >= 1..2",  # not a number
+        "x >= extended - abc",
+        "x >= 1e999",  # not finite
+        "x >= nan",
+        "",
+    ],
+)
+def test_bad_conditions_refused(text):
+    with pytest.raises(ScenarioError):
+        Condition.parse(text)
+
+
+def test_condition_parse_needs_a_string_and_direct_construction_is_checked():
+    with pytest.raises(ScenarioError):
+        Condition.parse(0.05)  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="signal"):
+        Condition("pressure", ">=", 1.0)
+    with pytest.raises(ScenarioError, match="operator"):
+        Condition("x", ">", 1.0)
+    with pytest.raises(ScenarioError, match="reference"):
+        Condition("x", ">=", 0.0, "top")
+    with pytest.raises(ScenarioError):
+        Condition("x", ">=", float("nan"))
+
+
+def test_step_valid():
+    s = Step("go", "extend", valve=1, bridge=False, until="x >= extended - 0.0005")
+    assert s.valve == 1.0 and isinstance(s.valve, float)
+    assert isinstance(s.until, Condition) and s.until.ref == "extended"
+    assert s.duration is None and s.timeout == 10.0
+    d = Step("wait", "dwell", duration=0.5)
+    assert d.valve is None and d.bridge is None and d.duration == 0.5
+    assert Step("zero", duration=0).duration == 0.0  # a zero-length step is allowed
+    assert Step("edge", valve=-1.0, duration=0.1).valve == -1.0
+
+
+@pytest.mark.parametrize("u", [1.01, -1.5, 2.0, float("nan"), float("inf"), True, "1"])
+def test_step_valve_outside_range_refused(u):
+    with pytest.raises(ScenarioError, match="valve"):
+        Step("bad", valve=u, duration=1.0)
+
+
+def test_step_needs_exactly_one_ending():
+    with pytest.raises(ScenarioError, match="exactly one"):
+        Step("both", duration=1.0, until="x >= mid")
+    with pytest.raises(ScenarioError, match="exactly one"):
+        Step("neither")
+
+
+@pytest.mark.parametrize("dur", [-0.1, -1e-9])
+def test_step_negative_duration_refused(dur):
+    with pytest.raises(ScenarioError, match="duration"):
+        Step("neg", duration=dur)
+
+
+def test_step_other_refusals():
+    with pytest.raises(ScenarioError, match="timeout"):
+        Step("t", until="x >= mid", timeout=0.0)
+    with pytest.raises(ScenarioError, match="phase"):
+        Step("p", phase="extending", duration=1.0)
+    with pytest.raises(ScenarioError, match="bridge"):
+        Step("b", bridge=1, duration=1.0)  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="name"):
+        Step("", duration=1.0)
+    with pytest.raises(ScenarioError):
+        Step("c", until="x >> 1")
+
+
+@pytest.mark.parametrize("until", [5, 0.05, ("x", ">=", 0.0)])
+def test_step_until_must_be_a_condition_or_its_text(until):
+    # a malformed ending is a ScenarioError at construction, like every other field
+    with pytest.raises(ScenarioError, match="until"):
+        Step("u", until=until)  # type: ignore[arg-type]
+
+
+def test_initial_resolve_default_is_after_a_retraction():
+    # retracted end, chamber 1 at ambient, chamber 2 at supply, spool centred, wall temp
+    assert Initial().resolve(SYS) == {
+        "x": -0.1, "v": 0.0, "P1": 101325.0, "P2": 7.0e5, "T1": 293.15, "T2": 293.15,
+        "x_s": 0.0,
+    }
+
+
+def test_initial_resolve_named_and_numeric():
+    s = Initial(x="extended", P1="supply", P2="ambient", T1=330.0).resolve(SYS)
+    assert (s["x"], s["P1"], s["P2"], s["T1"], s["T2"]) == (0.1, 7e5, 101325.0, 330.0, 293.15)
+    assert Initial(x="mid").resolve(SYS)["x"] == 0.0
+    s = Initial(x=0.02, P1=3e5, P2=2e5, x_s=1e-3, v=0.1).resolve(SYS)
+    assert (s["x"], s["P1"], s["P2"], s["x_s"], s["v"]) == (0.02, 3e5, 2e5, 1e-3, 0.1)
+    # named values follow the system: 300 mm stroke -> retracted at -0.15 m
+    assert Initial().resolve(SYS.with_overrides({"cylinder.L": 0.3}))["x"] == -0.15
+
+
+def test_initial_refusals():
+    with pytest.raises(ScenarioError, match="initial.x"):
+        Initial(x="top")
+    with pytest.raises(ScenarioError, match="initial.P1"):
+        Initial(P1="vacuum")
+    with pytest.raises(ScenarioError, match="initial.P2"):
+        Initial(P2=-1e5)
+    with pytest.raises(ScenarioError, match="initial.T1"):
+        Initial(T1=0.0)
+    with pytest.raises(ScenarioError, match="initial.v"):
+        Initial(v=float("nan"))
+    # outside the stroke / the spool's stops: refused when resolved against a system
+    with pytest.raises(ScenarioError, match="initial.x"):
+        Initial(x=0.1001).resolve(SYS)
+    with pytest.raises(ScenarioError, match="initial.x_s"):
+        Initial(x_s=2.2e-3).resolve(SYS)
+
+
+def test_reference_task_without_bridging():
+    sc = reference_task()
+    assert sc.name == "reference" and not sc.bridges and not sc.locked
+    assert [s.name for s in sc.steps] == ["extend", "dwell-extended", "retract",
+                                          "dwell-retracted"]
+    assert [s.phase for s in sc.steps] == ["extend", "dwell", "retract", "dwell"]
+    ext, dw1, ret, dw2 = sc.steps
+    # extend: valve fully open, bridge closed, until within 0.5 mm of the end (x >= 0.0995)
+    assert (ext.valve, ext.bridge) == (1.0, False)
+    assert ext.until.threshold(SYS) == pytest.approx(0.0995)
+    assert ext.until.op == ">="
+    # dwell 0.5 s, both valves hold their last command (nothing set)
+    assert (dw1.duration, dw1.valve, dw1.bridge) == (0.5, None, None)
+    assert (dw2.duration, dw2.valve, dw2.bridge) == (0.5, None, None)
+    # retract: valve fully reversed until x <= -0.0995
+    assert (ret.valve, ret.bridge) == (-1.0, False)
+    assert ret.until.op == "<=" and ret.until.threshold(SYS) == pytest.approx(-0.0995)
+    assert STROKE_END == 0.5e-3
+    assert sc.initial == Initial()
+
+
+def test_reference_task_with_bridging():
+    sc = reference_task(bridging=True)
+    assert sc.name == "reference-bridging" and sc.bridges
+    assert [s.name for s in sc.steps] == ["bridge", "extend", "dwell-extended", "retract",
+                                          "dwell-retracted"]
+    br = sc.steps[0]
+    # valve closed, bridge open, until the piston passes mid-stroke
+    assert (br.phase, br.valve, br.bridge) == ("extend", 0.0, True)
+    assert br.until == Condition("x", ">=", 0.0, "mid")
+    # then the bridge closes and the valve opens fully
+    assert (sc.steps[1].valve, sc.steps[1].bridge) == (1.0, False)
+    # the rest is the plain task
+    assert sc.steps[1:] == reference_task().steps
+    # dwell length is a parameter
+    assert reference_task(True, dwell=0.2).steps[2].duration == 0.2
+
+
+def test_builtin_scenarios_and_scenario_checks():
+    assert BUILTIN["reference"]() == reference_task(False)
+    assert BUILTIN["reference-bridging"]() == reference_task(True)
+    with pytest.raises(ScenarioError, match="at least one step"):
+        Scenario("empty", ())
+    with pytest.raises(ScenarioError, match="Step"):
+        Scenario("bad", ("extend",))  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="locked"):
+        Scenario("l", (Step("a", duration=1.0),), locked=1)  # type: ignore[arg-type]
+    # steps given as a list are stored as a tuple
+    assert isinstance(Scenario("s", [Step("a", duration=1.0)]).steps, tuple)

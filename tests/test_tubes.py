@@ -1,0 +1,501 @@
+"""Tubes, eq. (3)-(6), as a transmission line: each piece against hand values.
+
+Reference tube (REFERENCE_SYSTEM.md): L_t = 1 m, D_t = 4 mm, air at 293.15 K,
+mu = 1.81e-5 Pa s. Hand values used throughout:
+  R T = 287 * 293.15 = 84134.05 J/kg
+  A_t = pi 0.004^2 / 4 = 1.2566371e-5 m^2
+  c = sqrt(R T) = 290.0587 m/s (isothermal), sqrt(1.4 R T) = 343.2021 m/s (adiabatic)
+  Z_c = c / A_t = 290.0587 / 1.2566371e-5 = 2.3082138e7 Pa/(kg/s)
+  laminar R_t = 32 mu / D^2 = 32 * 1.81e-5 / 1.6e-5 = 36.2 Pa s/m^2
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from pneusim.tubes import (
+    WaveHistory,
+    attenuation,
+    chamber_end_flow,
+    junction_flow,
+    line_resistance,
+    resistance_coefficient,
+    reynolds,
+    valve_end_node,
+    wave_speed,
+)
+
+R = 287.0
+T = 293.15
+KAPPA = 1.4
+MU = 1.81e-5
+D_T = 4.0e-3
+A_T = math.pi * D_T**2 / 4.0
+C_ISO = 290.0587
+ZC = 2.3082138e7
+RE_LAM, RE_TURB = 2300.0, 4000.0
+# eq. (9) for air by hand (see test_orifice.py)
+C1, C2, P_CR = 0.0404184199, 0.1561737619, 0.5282817877
+B_LAM = 0.999
+
+
+def _eq8(A, c_f, P_u, T_u, P_d):
+    """Eq. (8) written independently (no laminar region needed: r stays below b_lam)."""
+    r = P_d / P_u
+    if r >= 1.0:
+        return 0.0
+    if r <= P_CR:
+        return c_f * A * C1 * P_u / math.sqrt(T_u)
+    psi = r ** (1.0 / KAPPA) * math.sqrt(1.0 - r ** ((KAPPA - 1.0) / KAPPA))
+    return c_f * A * C2 * P_u / math.sqrt(T_u) * psi
+
+
+def _r_lam(L_t, D_t, P, n):
+    """A junction's laminar share of the line resistance at mean pressure P (hand formula)."""
+    A_t = math.pi * D_t**2 / 4.0
+    return (32.0 * MU / D_t**2) * L_t * R * T / (P * A_t * n)
+
+
+# -- wave speed, resistance, attenuation ---------------------------------------------------
+
+
+def test_wave_speed():
+    assert wave_speed(R, T, KAPPA, False) == pytest.approx(290.0587, rel=1e-6)
+    assert wave_speed(R, T, KAPPA, True) == pytest.approx(343.2021, rel=1e-6)
+    # delays for 1 m: 3.448 ms and 2.914 ms ("about 3.4 ms" and "2.9 ms")
+    assert 1.0 / wave_speed(R, T, KAPPA, False) == pytest.approx(3.4476e-3, rel=1e-4)
+    assert 1.0 / wave_speed(R, T, KAPPA, True) == pytest.approx(2.9137e-3, rel=1e-4)
+
+
+def test_reynolds():
+    # Re = 4 q / (pi D mu): q = 1e-3 kg/s -> 4e-3 / (pi * 0.004 * 1.81e-5) = 17586.18
+    assert reynolds(1e-3, D_T, MU) == pytest.approx(4e-3 / (math.pi * 0.004 * 1.81e-5))
+    assert reynolds(1e-3, D_T, MU) == pytest.approx(17586.18, rel=1e-6)
+    assert reynolds(-1e-3, D_T, MU) == reynolds(1e-3, D_T, MU)
+
+
+def test_resistance_laminar():
+    # 32 mu / D^2 = 36.2 Pa s/m^2 for every Re up to Re_lam
+    for Re in (0.0, 100.0, 2300.0):
+        assert resistance_coefficient(Re, MU, D_T, RE_LAM, RE_TURB) == pytest.approx(
+            36.2, rel=1e-12
+        )
+
+
+def test_laminar_resistance_reproduces_hagen_poiseuille():
+    # eq. (4) with f = 64/Re: dP = 64/Re L/D rho u^2/2 must equal R_t u L.
+    # rho = 5 kg/m^3, u = 0.5 m/s: Re = 5 * 0.5 * 0.004 / 1.81e-5 = 552.49
+    #   dP/L = 64/552.49 / 0.004 * 5 * 0.25 / 2 = 18.1 Pa/m;  R_t u = 36.2 * 0.5 = 18.1
+    rho, u = 5.0, 0.5
+    Re = rho * u * D_T / MU
+    dP_per_L = 64.0 / Re / D_T * rho * u**2 / 2.0
+    assert dP_per_L == pytest.approx(18.1, rel=1e-12)
+    R_t = resistance_coefficient(Re, MU, D_T, RE_LAM, RE_TURB)
+    assert R_t * u == pytest.approx(dP_per_L, rel=1e-12)
+
+
+def test_turbulent_resistance_reproduces_blasius():
+    # R_t = 0.158 mu Re^0.75 / D^2; Re = 1e4: 0.158 * 1.81e-5 * 1000 / 1.6e-5 = 178.7375
+    R_t = resistance_coefficient(1e4, MU, D_T, RE_LAM, RE_TURB)
+    assert R_t == pytest.approx(178.7375, rel=1e-12)
+    # Blasius: f = 0.316 Re^-0.25 = 0.0316; rho = 5 kg/m^3 -> u = Re mu / (rho D) = 9.05 m/s
+    #   dP/L = f / D * rho u^2 / 2 = 0.0316 / 0.004 * 5 * 81.9025 / 2 = 1617.574 Pa/m
+    #   R_t u = 178.7375 * 9.05 = 1617.574 Pa/m
+    rho = 5.0
+    for Re in (4000.0, 1e4, 5e4, 2e5):
+        u = Re * MU / (rho * D_T)
+        f = 0.316 * Re**-0.25
+        dP_per_L = f / D_T * rho * u**2 / 2.0
+        R_t = resistance_coefficient(Re, MU, D_T, RE_LAM, RE_TURB)
+        assert R_t * u == pytest.approx(dP_per_L, rel=1e-12)
+    u = 1e4 * MU / (rho * D_T)
+    assert u == pytest.approx(9.05, rel=1e-12)
+    assert resistance_coefficient(1e4, MU, D_T, RE_LAM, RE_TURB) * u == pytest.approx(
+        1617.574, rel=1e-6
+    )
+
+
+def test_resistance_blend_continuous():
+    # turbulent value at Re_turb = 4000: 0.158 * 1.81e-5 * 4000^0.75 / 1.6e-5
+    #   4000^0.75 = 502.97337 -> 89.90020 Pa s/m^2
+    turb = 89.90020
+    eps = 1e-6
+    at_lam_lo = resistance_coefficient(RE_LAM - eps, MU, D_T, RE_LAM, RE_TURB)
+    at_lam_hi = resistance_coefficient(RE_LAM + eps, MU, D_T, RE_LAM, RE_TURB)
+    assert at_lam_hi == pytest.approx(at_lam_lo, rel=1e-7)
+    at_t_lo = resistance_coefficient(RE_TURB - eps, MU, D_T, RE_LAM, RE_TURB)
+    at_t_hi = resistance_coefficient(RE_TURB + eps, MU, D_T, RE_LAM, RE_TURB)
+    assert at_t_lo == pytest.approx(turb, rel=1e-6)
+    assert at_t_hi == pytest.approx(turb, rel=1e-6)
+    # linear in between: at Re = 3150 (midway) (36.2 + 89.9002) / 2 = 63.0501
+    mid = resistance_coefficient(3150.0, MU, D_T, RE_LAM, RE_TURB)
+    assert mid == pytest.approx(63.0501, rel=1e-6)
+
+
+def test_line_resistance():
+    # R_t L R T / (P A_t) = 36.2 * 1 * 84134.05 / (5e5 * 1.2566371e-5) = 484730.7 Pa/(kg/s)
+    assert line_resistance(36.2, 1.0, R, T, 5e5, A_T) == pytest.approx(484730.7, rel=1e-6)
+    # equivalently: the steady pressure drop of eq. (4) for a mass flow q:
+    # u = q / (rho A_t), rho = P / (R T): dP = R_t u L. q = 1e-4 kg/s, P = 5e5:
+    #   rho = 5.942897 kg/m^3, u = 1.339 m/s, dP = 36.2 * 1.339 = 48.47 Pa
+    q, P = 1e-4, 5e5
+    u = q / (P / (R * T) * A_T)
+    assert line_resistance(36.2, 1.0, R, T, P, A_T) * q == pytest.approx(36.2 * u * 1.0)
+    assert 36.2 * u == pytest.approx(48.473, rel=1e-4)
+
+
+def test_attenuation_reference_tube():
+    # laminar, 1 m, 4 mm, 5 bar: exponent 36.2 * 84134.05 * 1 / (2 * 5e5 * 290.0587)
+    #   = 3045652.6 / 2.900587e8 = 0.0105001  ->  exp(-0.0105001) = 0.989555
+    a = attenuation(36.2, R, T, 1.0, 5e5, C_ISO)
+    assert a == pytest.approx(0.989555, rel=1e-6)
+    assert a == pytest.approx(0.99, abs=0.001)
+    # at the adiabatic speed 343.2021 m/s: exp(-0.0088741) = 0.991165
+    assert attenuation(36.2, R, T, 1.0, 5e5, 343.2021) == pytest.approx(0.991165, rel=1e-6)
+    # the T belongs in the exponent (MODEL.md): doubling T squares the factor
+    assert attenuation(36.2, R, 2 * T, 1.0, 5e5, C_ISO) == pytest.approx(a**2, rel=1e-12)
+
+
+# -- junction, chamber end, valve end -------------------------------------------------------
+
+
+def test_junction_flow_laminar_closed_form():
+    # small difference of arriving waves: laminar, j = (c_l - c_r) / (2 Z_c + r),
+    # r = 36.2 * L R T / (P A_t n) at P = (c_l + c_r) / 2
+    for c_l, c_r, n in ((5.0005e5, 5.0e5, 1), (3.0e5, 3.0008e5, 3), (2.0e5, 1.999e5, 7)):
+        P = 0.5 * (c_l + c_r)
+        expected = (c_l - c_r) / (2.0 * ZC + _r_lam(1.0, D_T, P, n))
+        j = junction_flow(c_l, c_r, ZC, n, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
+        assert reynolds(j, D_T, MU) < RE_LAM
+        assert j == pytest.approx(expected, rel=1e-10)
+    # first case by hand: P = 500025, r = 36.2 * 84134.05 / (500025 * 1.2566371e-5)
+    #   = 484706.4;  j = 50 / (4.6164276e7 + 484706.4) = 1.071835e-6 kg/s
+    j = junction_flow(5.0005e5, 5.0e5, ZC, 1, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
+    assert j == pytest.approx(1.071835e-6, rel=1e-6)
+    assert junction_flow(4e5, 4e5, ZC, 1, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB) == 0.0
+
+
+@pytest.mark.parametrize(("c_l", "c_r"), [(6.0e5, 4.0e5), (3.0e5, 5.5e5), (7.0e5, 1.5e5)])
+def test_junction_flow_turbulent_satisfies_balance(c_l, c_r):
+    n = 1
+    j = junction_flow(c_l, c_r, ZC, n, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
+    Re = 4.0 * abs(j) / (math.pi * D_T * MU)
+    assert Re > RE_TURB  # turbulent
+    # r(j) from the Blasius form by hand: 0.158 mu Re^0.75 / D^2 * L R T / (P A_t n)
+    P = 0.5 * (c_l + c_r)
+    r = 0.158 * MU * Re**0.75 / D_T**2 * 1.0 * R * T / (P * A_T * n)
+    assert j * (2.0 * ZC + r) == pytest.approx(c_l - c_r, rel=1e-9)
+    assert math.copysign(1.0, j) == math.copysign(1.0, c_l - c_r)
+
+
+def test_junction_flow_turbulent_in_blend_region():
+    # a difference that lands in 2300 < Re < 4000 still satisfies the balance
+    c_l, c_r = 5.0e5 + 9.0e3, 5.0e5
+    j = junction_flow(c_l, c_r, ZC, 1, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
+    Re = reynolds(j, D_T, MU)
+    assert RE_LAM < Re < RE_TURB
+    lam, turb = 36.2, 0.158 * MU * RE_TURB**0.75 / D_T**2
+    R_t = lam + (turb - lam) * (Re - RE_LAM) / (RE_TURB - RE_LAM)
+    P = 0.5 * (c_l + c_r)
+    r = R_t * R * T / (P * A_T)
+    assert j * (2.0 * ZC + r) == pytest.approx(c_l - c_r, rel=1e-9)
+
+
+def test_junction_flow_mach_cap():
+    # short line (1 mm, tiny r) with a negative arriving wave on the right: the balance
+    # would give j ~ 1.5e5 / (2 Z_c) = 3.249e-3, above the cap c_l / (2 Z_c) = 2.166e-3
+    cap = 1.0e5 / (2.0 * ZC)
+    assert cap == pytest.approx(2.166176e-3, rel=1e-6)
+    j = junction_flow(1.0e5, -5.0e4, ZC, 1, 1e-3, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
+    assert j == pytest.approx(cap, rel=1e-12)
+    j = junction_flow(-5.0e4, 1.0e5, ZC, 1, 1e-3, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
+    assert j == pytest.approx(-cap, rel=1e-12)
+    # no wave sent from the junction goes negative: c_l - 2 Z_c j >= 0
+    assert 1.0e5 - 2.0 * ZC * cap == pytest.approx(0.0, abs=1e-6)
+
+
+def test_chamber_end_flow():
+    # (c_arr - P) / Z_c: 1e4 / 2.3082138e7 = 4.332354e-4 kg/s into the chamber
+    assert chamber_end_flow(5.1e5, 5.0e5, ZC) == pytest.approx(4.332354e-4, rel=1e-6)
+    assert chamber_end_flow(4.9e5, 5.0e5, ZC) == pytest.approx(-4.332354e-4, rel=1e-6)
+    assert chamber_end_flow(3e5, 3e5, ZC) == 0.0
+    # capped at Mach 1 into the chamber: c_arr / (2 Z_c); 2e5 into 0.5e5 would be 1.5e5/Z_c
+    assert chamber_end_flow(2e5, 0.5e5, ZC) == pytest.approx(1e5 / ZC, rel=1e-12)
+    # out of a chamber at high pressure: no cap needed (the wave sent, 2P - c_arr, is > 0)
+    assert chamber_end_flow(1e5, 7e5, ZC) == pytest.approx(-6e5 / ZC, rel=1e-12)
+
+
+VALVE_A = 6.0 * math.pi * 1.0e-3**2  # fully open 5/3 edge, 1.8849556e-5 m^2
+CF = 0.62
+PS, PA = 7.0e5, 101325.0
+
+
+def _node(c_arr, A_sup, A_ex):
+    return valve_end_node(c_arr, ZC, A_sup, A_ex, CF, PS, T, PA, T, T, KAPPA, C1, C2, P_CR,
+                          B_LAM)
+
+
+def test_valve_end_closed_returns_arriving_wave():
+    assert _node(3.3e5, 0.0, 0.0) == (3.3e5, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("c_arr", "A_sup", "A_ex"),
+    [
+        (3.0e5, VALVE_A, 0.0),  # charging from the supply
+        (9.0e5, VALVE_A, 0.0),  # line above supply: air flows back into the supply
+        (3.0e5, 0.0, VALVE_A),  # venting to the exhaust
+        (4.0e5, 0.3 * VALVE_A, 0.2 * VALVE_A),  # both edges partly open (underlap)
+    ],
+)
+def test_valve_end_node_satisfies_line_equation(c_arr, A_sup, A_ex):
+    p, q_sup, q_ex = _node(c_arr, A_sup, A_ex)
+    # bounds of the bracket: [c_arr / 2, max(Ps, c_arr)]
+    assert 0.5 * c_arr <= p <= max(PS, c_arr)
+    # each edge's flow is eq. (8) at the node pressure (line air at T)
+    exp_sup = _eq8(A_sup, CF, PS, T, p) if PS >= p else -_eq8(A_sup, CF, p, T, PS)
+    exp_ex = _eq8(A_ex, CF, p, T, PA) if p >= PA else -_eq8(A_ex, CF, PA, T, p)
+    assert q_sup == pytest.approx(exp_sup, rel=1e-9, abs=1e-15)
+    assert q_ex == pytest.approx(exp_ex, rel=1e-9, abs=1e-15)
+    # the line's characteristic: p = c_arr + Z_c (q_sup - q_ex), to 1 Pa in ~5 bar
+    assert p == pytest.approx(c_arr + ZC * (q_sup - q_ex), abs=1.0)
+
+
+def test_valve_end_node_directions():
+    p, q_sup, q_ex = _node(3.0e5, VALVE_A, 0.0)
+    assert q_sup > 0.0 and q_ex == 0.0 and 3.0e5 < p < PS
+    p, q_sup, q_ex = _node(9.0e5, VALVE_A, 0.0)
+    assert q_sup < 0.0 and PS < p < 9.0e5
+    p, q_sup, q_ex = _node(3.0e5, 0.0, VALVE_A)
+    assert q_ex > 0.0 and q_sup == 0.0 and 1.5e5 < p < 3.0e5
+
+
+def test_valve_end_node_exhaust_capped_at_mach_one():
+    # A huge exhaust edge (1e-4 m^2) would draw more than the line can deliver:
+    # at p = c_arr/2 = 1.5e5 eq. (8) gives 0.0208 kg/s > c_arr / (2 Z_c) = 6.498531e-3 kg/s.
+    # The node sits at p = c_arr / 2 and the exhaust passes exactly the capped flow.
+    c_arr = 3.0e5
+    assert _eq8(1e-4, CF, 0.5 * c_arr, T, PA) > c_arr / (2.0 * ZC)
+    p, q_sup, q_ex = _node(c_arr, 0.0, 1e-4)
+    assert p == pytest.approx(0.5 * c_arr, rel=1e-12)
+    assert q_sup == 0.0
+    assert q_ex == pytest.approx(c_arr / (2.0 * ZC), rel=1e-12)
+    assert q_ex == pytest.approx(6.498531e-3, rel=1e-6)
+
+
+# -- one line built from these pieces ---------------------------------------------------------
+
+
+def _drive_line(N, L_t, D_t, P0, q0, m_sub, n_steps):
+    """Fixed-step TLM of one line: flow source q0 (from t = 0) at the valve end, matched
+    termination (p - P0 = Z_c q_out) at the far end. The step is tau / m_sub, so the delay
+    is an exact whole number of steps. Returns (t, q_out, p_source, Zc, c)."""
+    A_t = math.pi * D_t**2 / 4.0
+    c = math.sqrt(R * T)
+    Zc = c / A_t
+    tau = L_t / (N * c)
+    dt = tau / m_sub
+    # wr[n, k]: wave segment k sends rightwards from its left end at step n;
+    # wl[n, k]: wave it sends leftwards from its right end.
+    wr = np.full((n_steps + 1, N), P0)
+    wl = np.full((n_steps + 1, N), P0)
+    q_out = np.zeros(n_steps + 1)
+    p_src = np.zeros(n_steps + 1)
+    for n in range(n_steps + 1):
+        i = n - m_sub  # the step whose waves arrive now
+
+        def at_right(k, i=i):
+            return wr[i, k] if i >= 0 else P0
+
+        def at_left(k, i=i):
+            return wl[i, k] if i >= 0 else P0
+
+        # valve end: p = c_arr + Z_c q0; sends c_arr + 2 Z_c q0
+        p_src[n] = at_left(0) + Zc * q0
+        wr[n, 0] = at_left(0) + 2.0 * Zc * q0
+        for k in range(N - 1):
+            c_l, c_r = at_right(k), at_left(k + 1)
+            j = junction_flow(c_l, c_r, Zc, N - 1, L_t, D_t, A_t, MU, R, T, RE_LAM, RE_TURB)
+            wl[n, k] = c_l - 2.0 * Zc * j
+            wr[n, k + 1] = c_r + 2.0 * Zc * j
+        # matched far end: q_out = (c_arr - P0) / (2 Z_c), sends P0 (no reflection)
+        q_out[n] = (at_right(N - 1) - P0) / (2.0 * Zc)
+        wl[n, N - 1] = P0
+    return np.arange(n_steps + 1) * dt, q_out, p_src, Zc, c
+
+
+def _front_product(N, L_t, D_t, P0, q0, Zc):
+    """Front amplitude by hand: through each junction a flow front a keeps
+    1 / (1 + r / (2 Z_c)), r evaluated at the mean of the waves arriving there."""
+    a = q0
+    for _ in range(N - 1):
+        P_mean = P0 + Zc * a  # arriving waves P0 + 2 Z_c a and P0
+        a = a / (1.0 + _r_lam(L_t, D_t, P_mean, N - 1) / (2.0 * Zc))
+    return a
+
+
+@pytest.mark.parametrize("N", [2, 4, 8])
+def test_line_front_arrives_after_L_over_c_with_junction_attenuation(N):
+    # reference tube at 5 bar, a small (laminar) flow step of 1e-5 kg/s
+    L_t, P0, q0, m_sub = 1.0, 5.0e5, 1.0e-5, 2
+    n_front = N * m_sub
+    t, q_out, _, Zc, c = _drive_line(N, L_t, D_T, P0, q0, m_sub, n_front + 2 * m_sub)
+    # the front arrives at t = L_t / c = 3.4476 ms, not before
+    assert t[n_front] == pytest.approx(L_t / c, rel=1e-12)
+    assert t[n_front] == pytest.approx(3.4476e-3, rel=1e-4)
+    assert np.all(q_out[:n_front] == 0.0)
+    # its amplitude is the product of the junction factors, held until the first echo
+    # (2 segment delays later)
+    front = _front_product(N, L_t, D_T, P0, q0, Zc)
+    assert q_out[n_front] == pytest.approx(front, rel=1e-9)
+    assert np.allclose(q_out[n_front:n_front + 2 * m_sub], front, rtol=1e-9, atol=0.0)
+    # close to eq. (3): exp(-36.2 * 84134.05 * 1 / (2 * 5e5 * 290.0587)) = 0.989555
+    assert front / q0 == pytest.approx(0.989555, rel=2e-4)
+
+
+def test_line_attenuation_tends_to_eq3_as_segments_grow():
+    # a lossy line so that the difference shows: 10 m of 2 mm bore at 2 bar
+    #   R_t = 32 * 1.81e-5 / 4e-6 = 144.8; exponent = 144.8 * 84134.05 * 10 / (2 * 2e5 * 290.0587)
+    #   = 1.0500125; eq. (3): exp(-1.0500125) = 0.349933
+    #   (1 + 1.05/(N-1))^-(N-1): N=2 0.48780, N=4 0.40644, N=8 0.37593, N=16 0.36244
+    L_t, D_t, P0, q0 = 10.0, 2.0e-3, 2.0e5, 1.0e-6
+    eq3 = 0.349933
+    hand = {2: 0.48780, 4: 0.40644, 8: 0.37593, 16: 0.36244}
+    errors = []
+    for N, expected in hand.items():
+        _, q_out, _, Zc, _ = _drive_line(N, L_t, D_t, P0, q0, 1, N)
+        ratio = q_out[N] / q0
+        # exactly the product of the junction factors (each r at its local mean pressure)
+        front = _front_product(N, L_t, D_t, P0, q0, Zc)
+        assert ratio == pytest.approx(front / q0, rel=1e-9)
+        # and the constant-pressure hand values to rel 1e-3: the flow step raises the local
+        # pressure by ~Z_c q0 = 92 Pa in 2 bar (4.6e-4), which lowers r by as much
+        assert ratio == pytest.approx(expected, rel=1e-3)
+        errors.append(abs(ratio - eq3))
+    assert all(b < a for a, b in zip(errors, errors[1:], strict=False))
+    # first-order gap exp(a^2 / (2 (N-1))) - 1 = 3.7 % at N = 16
+    assert errors[-1] / eq3 < 0.04
+
+
+def test_line_steady_flow_loses_nothing_and_drops_eq4():
+    # after the echoes die out the far end delivers what the source feeds, and the source
+    # pressure exceeds the termination's P0 + Z_c q0 by the line's steady drop R_l q0.
+    # 10 m, 2 mm, 2 bar: R_l = 144.8 * 10 * 84134.05 / (2e5 * 3.1415927e-6) = 1.9390e8
+    #   R_l q0 = 193.90 Pa for q0 = 1e-6 kg/s
+    L_t, D_t, P0, q0, N = 10.0, 2.0e-3, 2.0e5, 1.0e-6, 6
+    _, q_out, p_src, Zc, _ = _drive_line(N, L_t, D_t, P0, q0, 1, 1500)
+    assert q_out[-1] == pytest.approx(q0, rel=1e-6)
+    drop = p_src[-1] - (P0 + Zc * q0)
+    # rel 3e-3: r is evaluated at the local pressure, up to ~290 Pa above 2 bar (0.15 %)
+    assert drop == pytest.approx(193.90, rel=3e-3)
+
+
+# -- heat exchange of air passing through a tube ------------------------------------------------
+
+K_GAS, CP = 0.0257, 1004.5  # W/(m K), J/(kg K)
+PR = MU * CP / K_GAS  # 1.81e-5 * 1004.5 / 0.0257 = 0.707449
+
+
+def test_nusselt_laminar_turbulent_and_blend():
+    from pneusim.tubes import nusselt
+
+    # laminar, uniform wall temperature: 3.66
+    assert nusselt(0.0, PR, RE_LAM, RE_TURB) == 3.66
+    assert nusselt(2300.0, PR, RE_LAM, RE_TURB) == 3.66
+    # Dittus-Boelter at Re = 1e4: 0.023 * 1e4^0.8 * 0.707449^0.4 = 0.023 * 1584.893 * 0.870719
+    #   = 31.7399
+    assert nusselt(1e4, PR, RE_LAM, RE_TURB) == pytest.approx(31.7399, rel=1e-5)
+    # blend: continuous at both ends; at Re_turb 0.023 * 761.4616 * 0.870719 = 15.2494
+    eps = 1e-6
+    assert nusselt(RE_LAM + eps, PR, RE_LAM, RE_TURB) == pytest.approx(3.66, rel=1e-7)
+    assert nusselt(RE_TURB - eps, PR, RE_LAM, RE_TURB) == pytest.approx(15.2494, rel=1e-5)
+    assert nusselt(RE_TURB + eps, PR, RE_LAM, RE_TURB) == pytest.approx(15.2494, rel=1e-5)
+    # midway (Re = 3150): (3.66 + 15.2494) / 2 = 9.4547
+    assert nusselt(3150.0, PR, RE_LAM, RE_TURB) == pytest.approx(9.4547, rel=1e-4)
+
+
+def test_exit_temperature():
+    from pneusim.tubes import exit_temperature
+
+    def t_out(T_in, q, L_t):
+        return exit_temperature(T_in, 293.15, q, L_t, D_T, MU, CP, K_GAS, RE_LAM, RE_TURB)
+
+    # T_w + (T_in - T_w) exp(-NTU), NTU = pi Nu k L_t / (|q| c_p)
+    # laminar, q = 1e-4 kg/s (Re = 1758.6), 1 m: NTU = pi * 3.66 * 0.0257 / (1e-4 * 1004.5)
+    #   = 2.941807 -> exp(-NTU) = 0.0527703 -> 293.15 + 56.85 * 0.0527703 = 296.1500 K
+    assert t_out(350.0, 1e-4, 1.0) == pytest.approx(296.1500, rel=1e-6)
+    # the direction of the flow does not matter
+    assert t_out(350.0, -1e-4, 1.0) == pytest.approx(296.1500, rel=1e-6)
+    # turbulent, q = 2e-3 kg/s (Re = 35172.4, Nu = 0.023 * 4334.72 * 0.870719 = 86.8095):
+    #   NTU = pi * 86.8095 * 0.0257 / (2e-3 * 1004.5) = 3.488754 -> 0.0305389 -> 294.8861 K
+    assert t_out(350.0, 2e-3, 1.0) == pytest.approx(294.8861, rel=1e-6)
+    #   and a 5 cm tube: NTU = 0.1744377 -> 0.839929 -> 340.9000 K
+    assert t_out(350.0, 2e-3, 0.05) == pytest.approx(340.9000, rel=1e-6)
+    # no tube: the air passes unchanged; a very long one delivers it at the wall temperature
+    assert t_out(350.0, 2e-3, 0.0) == pytest.approx(350.0, rel=1e-15)
+    assert t_out(350.0, 1e-4, 50.0) == pytest.approx(293.15, rel=1e-12)
+    # air already at the wall temperature stays there; no flow: wall temperature
+    assert t_out(293.15, 2e-3, 1.0) == pytest.approx(293.15, rel=1e-15)
+    assert t_out(350.0, 0.0, 1.0) == 293.15
+
+
+# -- wave history -------------------------------------------------------------------------------
+
+
+def test_wave_history_interpolates():
+    h = WaveHistory(0.0, np.array([1.0, 2.0]))
+    h.append(1.0, np.array([3.0, 6.0]))
+    h.append(3.0, np.array([7.0, 2.0]))
+    assert h.at(0.5, 0) == pytest.approx(2.0)
+    assert h.at(0.5, 1) == pytest.approx(4.0)
+    assert h.at(2.0, 0) == pytest.approx(5.0)  # 3 + (7 - 3) * 0.5
+    assert h.at(2.5, 1) == pytest.approx(3.0)  # 6 + (2 - 6) * 0.75
+    assert h.at(1.0, 1) == pytest.approx(6.0)
+    assert h.at(3.0, 0) == 7.0
+    assert h.t_last == 3.0
+
+
+def test_wave_history_before_start_is_rest_value():
+    h = WaveHistory(0.2, np.array([5e5]))
+    h.append(0.3, np.array([6e5]))
+    assert h.at(0.0, 0) == 5e5
+    assert h.at(-1.0, 0) == 5e5
+    assert h.at(0.2, 0) == 5e5
+
+
+def test_wave_history_refuses_the_future():
+    h = WaveHistory(0.0, np.array([1.0]))
+    h.append(1.0, np.array([2.0]))
+    with pytest.raises(RuntimeError, match="transport delay"):
+        h.at(1.001, 0)
+    with pytest.raises(ValueError, match="precedes"):
+        h.append(0.5, np.array([0.0]))
+
+
+def test_wave_history_same_time_replaces_and_grows():
+    h = WaveHistory(0.0, np.array([0.0]), capacity=2)
+    h.append(1.0, np.array([1.0]))
+    h.append(1.0, np.array([10.0]))  # replaces
+    assert h.at(1.0, 0) == 10.0
+    for k in range(2, 10):  # beyond the initial capacity
+        h.append(float(k), np.array([10.0 * k]))
+    assert h.t_last == 9.0
+    assert h.at(8.5, 0) == pytest.approx(85.0)
+    assert h.at(0.5, 0) == pytest.approx(5.0)
+
+
+def test_wave_history_truncate():
+    h = WaveHistory(0.0, np.array([0.0]))
+    for k in range(1, 5):
+        h.append(float(k), np.array([float(k)]))
+    h.truncate(2.5)
+    assert h.t_last == 2.0
+    with pytest.raises(RuntimeError):
+        h.at(3.0, 0)
+    # appending after a truncation continues from there
+    h.append(2.5, np.array([-1.0]))
+    assert h.at(2.25, 0) == pytest.approx(0.5)  # 2 + (-1 - 2) * 0.5
+    h.truncate(-1.0)  # never forgets the initial value
+    assert h.t_last == 0.0
+    assert h.at(0.0, 0) == 0.0
