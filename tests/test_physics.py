@@ -264,3 +264,18 @@ def test_a_vanishing_wide_tube_tends_to_no_tube():
         gaps.append(pneusim.simulate(system, task).summary["extension_time_s"] / t0 - 1)
     assert 0 < gaps[1] < 0.01
     assert gaps[1] / gaps[0] == pytest.approx(0.5, abs=0.1)
+
+
+def test_bridge_equalisation_converges_as_the_laminar_region_shrinks():
+    # The linear region above b_lam regularises the subsonic flow's infinite slope at equal
+    # pressures; the equalising pressures must converge as it shrinks (b_lam -> 1).
+    def trace(b_lam):
+        system = no_tube(**{"valve.b_lam": b_lam})
+        r = run(system, [Step("bridge", valve=0.0, bridge=True, duration=0.3)],
+                Initial(x=0.03, P1=PA, P2=PS), locked=True, dt_out=1e-4)
+        return r.timeseries.P1.to_numpy()
+
+    p90, p99, p999, p9999 = (trace(b) for b in (0.9, 0.99, 0.999, 0.9999))
+    gaps = [np.abs(a - p9999).max() for a in (p90, p99, p999)]
+    assert gaps[0] > gaps[1] > gaps[2]
+    assert gaps[2] < 1e-3 * PS
