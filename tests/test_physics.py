@@ -205,7 +205,7 @@ def test_polytropic_derivative_is_eq_2_term_by_term():
     d[S.D_PS] = 1.0
     d[S.D_SMODE] = 0
     dy, out = np.zeros(S.NY), np.zeros(S.NO)
-    S.evaluate(0.0, y, k, d, None, dy, out)
+    S.evaluate(0.0, y, k, d, np.zeros(1), np.zeros((1, 1)), 0, dy, out)
     C1, C2, pcr = flow_constants(KAPPA, R)
     # Metering edges at x_s = 1.6 mm: chamber 1 supply d = p_w - x_s = -0.55 mm,
     # chamber 2 exhaust d = -0.55 mm; the other two closed.

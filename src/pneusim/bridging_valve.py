@@ -9,9 +9,11 @@ is unchanged by it.
 
 from __future__ import annotations
 
+from ._jit import jitable
 from .orifice import signed_flow
 
 
+@jitable
 def opening(t: float, t_cmd: float, b_cmd: float, b_start: float, t_sw: float) -> float:
     """Opening ``b(t)`` in [0, 1] after a command to ``b_cmd`` at ``t_cmd`` from ``b_start``.
 
@@ -25,11 +27,13 @@ def opening(t: float, t_cmd: float, b_cmd: float, b_start: float, t_sw: float) -
     return max(b_cmd, b_start - rate)
 
 
+@jitable
 def ramp_end(t_cmd: float, b_cmd: float, b_start: float, t_sw: float) -> float:
     """Time at which the opening reaches its commanded value, s."""
     return t_cmd + abs(b_cmd - b_start) * t_sw
 
 
+@jitable
 def bridge_flow(b: float, A_b: float, c_f: float, P1: float, T1: float, P2: float, T2: float,
                 kappa: float, C1: float, C2: float, p_cr: float, b_lam: float) -> float:
     """Mass flow from chamber 1 to chamber 2 through the bridge, kg/s (negative: 2 to 1)."""

@@ -27,6 +27,8 @@ and the volume ``V`` (m^3) with its rate ``Vdot`` (m^3/s; ``A1 x'`` for chamber 
 
 from __future__ import annotations
 
+from ._jit import jitable
+
 THERMAL = 0
 ISOTHERMAL = 1
 POLYTROPIC = 2
@@ -34,11 +36,13 @@ POLYTROPIC = 2
 MODELS = {"thermal": THERMAL, "isothermal": ISOTHERMAL, "polytropic": POLYTROPIC}
 
 
+@jitable
 def heat_flow(h: float, A_w: float, T_w: float, T: float) -> float:
     """Heat flow from the wall into the gas, ``Q = h A_w (T_w - T)``, W."""
     return h * A_w * (T_w - T)
 
 
+@jitable
 def thermal_rates(P: float, T: float, V: float, Vdot: float, m_in: float, H_in: float,
                   m_out: float, Q: float, R: float, kappa: float) -> tuple[float, float]:
     """``(P', T')`` of the thermal model (mass and energy balance), Pa/s and K/s."""
@@ -48,12 +52,14 @@ def thermal_rates(P: float, T: float, V: float, Vdot: float, m_in: float, H_in: 
     return dP, dT
 
 
+@jitable
 def isothermal_rate(P: float, V: float, Vdot: float, m_in: float, m_out: float, R: float,
                     T_w: float) -> float:
     """``P'`` of the isothermal model, eq. (2) with every alpha = 1, Pa/s."""
     return (R * T_w * (m_in - m_out) - P * Vdot) / V
 
 
+@jitable
 def polytropic_rate(P: float, V: float, Vdot: float, m_in: float, m_out: float, R: float,
                     T: float, alpha_in: float, alpha_out: float, alpha: float) -> float:
     """``P'`` of the seed's eq. (2) as printed, Pa/s.
@@ -64,6 +70,7 @@ def polytropic_rate(P: float, V: float, Vdot: float, m_in: float, m_out: float, 
     return (R * T * (alpha_in * m_in - alpha_out * m_out) - alpha * P * Vdot) / V
 
 
+@jitable
 def chamber_rates(model: int, P: float, T: float, V: float, Vdot: float, m_in: float,
                   H_in: float, m_out: float, Q: float, R: float, kappa: float, T_w: float,
                   alpha_in: float, alpha_out: float, alpha: float) -> tuple[float, float]:
@@ -75,6 +82,7 @@ def chamber_rates(model: int, P: float, T: float, V: float, Vdot: float, m_in: f
     return polytropic_rate(P, V, Vdot, m_in, m_out, R, T, alpha_in, alpha_out, alpha), 0.0
 
 
+@jitable
 def gas_mass(P: float, V: float, T: float, R: float) -> float:
     """Mass of gas in a volume, ``P V / (R T)``, kg."""
     return P * V / (R * T)

@@ -21,7 +21,10 @@ from __future__ import annotations
 
 import math
 
+from ._jit import jitable
 
+
+@jitable
 def port_area(d: float, R_h: float, n_h: float) -> float:
     """Open area of ``n_h`` ports of radius ``R_h`` with the land at ``d`` past the centres, m^2.
 
@@ -35,6 +38,7 @@ def port_area(d: float, R_h: float, n_h: float) -> float:
     return n_h * (R_h * R_h * math.acos(d / R_h) - d * math.sqrt(R_h * R_h - d * d))
 
 
+@jitable
 def area_in(x_s: float, p_w: float, R_h: float, n_h: float) -> float:
     """Supply-edge area of chamber 1 at spool position ``x_s``, eq. (10), m^2.
 
@@ -44,6 +48,7 @@ def area_in(x_s: float, p_w: float, R_h: float, n_h: float) -> float:
     return port_area(p_w - x_s, R_h, n_h)
 
 
+@jitable
 def area_ex(x_s: float, p_w: float, R_h: float, n_h: float) -> float:
     """Exhaust-edge area of chamber 1 at spool position ``x_s``, eq. (11), m^2.
 
@@ -53,6 +58,7 @@ def area_ex(x_s: float, p_w: float, R_h: float, n_h: float) -> float:
     return port_area(p_w + x_s, R_h, n_h)
 
 
+@jitable
 def spool_force(x_s: float, v_s: float, u: float, k_s: float, c_s: float, K_f: float) -> float:
     """Net spool force without Coulomb friction, eq. (7) with the seed's sign typo corrected, N.
 

@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import math
 
+from ._jit import jitable
 
+
+@jitable
 def volumes(x: float, L: float, A1: float, A2: float, V01: float,
             V02: float) -> tuple[float, float]:
     """Chamber volumes ``(V1, V2)`` at piston position ``x``, m^3."""
     return V01 + A1 * (0.5 * L + x), V02 + A2 * (0.5 * L - x)
 
 
+@jitable
 def wall_areas(x: float, L: float, D: float, d: float, A1: float, A2: float, V01: float,
                V02: float) -> tuple[float, float]:
     """Inner surfaces ``(A_w1, A_w2)`` through which each chamber exchanges heat, m^2.
@@ -33,11 +37,13 @@ def wall_areas(x: float, L: float, D: float, d: float, A1: float, A2: float, V01
     return math.pi * D * l1 + 2.0 * A1, math.pi * (D + d) * l2 + 2.0 * A2
 
 
+@jitable
 def pressure_force(P1: float, P2: float, Pa: float, A1: float, A2: float, Ar: float) -> float:
     """Pneumatic force on the piston, ``P1 A1 - P2 A2 - Pa Ar`` (right side of eq. 1), N."""
     return P1 * A1 - P2 * A2 - Pa * Ar
 
 
+@jitable
 def net_force(P1: float, P2: float, v: float, Pa: float, A1: float, A2: float, Ar: float,
               beta: float, F_L: float) -> float:
     """Every force on the piston but Coulomb friction, N.

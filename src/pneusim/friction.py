@@ -27,6 +27,10 @@ integration in the new mode. Inactive event functions return -1.
 
 from __future__ import annotations
 
+import numpy as np
+
+from ._jit import jitable
+
 HELD = 0
 BAND = 1
 SLIP = 2
@@ -36,6 +40,7 @@ N_EVENTS = 5
 INACTIVE = -1.0
 
 
+@jitable
 def friction_force(mode: int, s: float, v: float, F_net: float, F_stick: float,
                    F_slip: float) -> float:
     """Friction force on the body in the given mode, N (positive opposes positive motion).
@@ -51,6 +56,7 @@ def friction_force(mode: int, s: float, v: float, F_net: float, F_stick: float,
     return max(-F_stick, min(F_stick, F_net))
 
 
+@jitable
 def acceleration(mode: int, s: float, v: float, F_net: float, F_stick: float,
                  F_slip: float, M: float) -> float:
     """Acceleration ``(F_net - F_f) / M`` of the body, m/s^2 (0 while held)."""
@@ -59,6 +65,7 @@ def acceleration(mode: int, s: float, v: float, F_net: float, F_stick: float,
     return (F_net - friction_force(mode, s, v, F_net, F_stick, F_slip)) / M
 
 
+@jitable
 def karnopp_force(v: float, F_net: float, F_stick: float, F_slip: float, dV: float) -> float:
     """Karnopp's friction force as a plain function of ``v`` and ``F_net``, N.
 
@@ -71,15 +78,15 @@ def karnopp_force(v: float, F_net: float, F_stick: float, F_slip: float, dV: flo
     return F_slip if v > 0.0 else -F_slip
 
 
-def event_values(mode: int, s: float, x: float, v: float, F_net: float, x_lo: float,
-                 x_hi: float, F_stick: float, dV: float, out: list | None = None) -> list:
-    """The body's :data:`N_EVENTS` event functions; a switch is an up-crossing of one.
+@jitable
+def event_values_into(g: np.ndarray, mode: int, s: float, x: float, v: float, F_net: float,
+                      x_lo: float, x_hi: float, F_stick: float, dV: float) -> None:
+    """Write the body's :data:`N_EVENTS` event functions into ``g``.
 
-    Index: 0 and 1 break away (``HELD``: forwards, backwards) or reach the band edge
-    (``BAND``: ``+dV``, ``-dV``; ``SLIP``: index 0, ``|v|`` falls to ``dV``); 2 sticks in
-    the band; 3 and 4 reach the upper and lower stop.
+    A switch is an up-crossing of one. Index: 0 and 1 break away (``HELD``: forwards,
+    backwards) or reach the band edge (``BAND``: ``+dV``, ``-dV``; ``SLIP``: index 0,
+    ``|v|`` falls to ``dV``); 2 sticks in the band; 3 and 4 reach the upper and lower stop.
     """
-    g = out if out is not None else [INACTIVE] * N_EVENTS
     for k in range(N_EVENTS):
         g[k] = INACTIVE
     if mode == HELD:
@@ -97,9 +104,21 @@ def event_values(mode: int, s: float, x: float, v: float, F_net: float, x_lo: fl
         g[0] = dV - (v if v > 0.0 else -v)
         g[3] = x - x_hi
         g[4] = x_lo - x
-    return g
 
 
+def event_values(mode: int, s: float, x: float, v: float, F_net: float, x_lo: float,
+                 x_hi: float, F_stick: float, dV: float, out: list | None = None) -> list:
+    """The body's event functions as a list (see :func:`event_values_into`)."""
+    g = np.full(N_EVENTS, INACTIVE)
+    event_values_into(g, mode, s, x, v, F_net, x_lo, x_hi, F_stick, dV)
+    if out is None:
+        return [float(a) for a in g]
+    for k in range(N_EVENTS):
+        out[k] = float(g[k])
+    return out
+
+
+@jitable
 def transition(mode: int, s: float, event: int, v: float, F_net: float,
                F_stick: float) -> tuple[int, float, bool]:
     """New ``(mode, s, stop_velocity)`` after ``event`` fires in ``mode``.
@@ -121,6 +140,7 @@ def transition(mode: int, s: float, event: int, v: float, F_net: float,
     return mode, s, False
 
 
+@jitable
 def settle(mode: int, s: float, x: float, F_net: float, x_lo: float, x_hi: float,
            F_stick: float) -> tuple[int, float]:
     """Mode of a held body that must break away at once (``|F_net| > F_stick``, free side)."""

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import math
 
+from ._jit import jitable
 
+
+@jitable
 def flow_constants(kappa: float, R: float) -> tuple[float, float, float]:
     """Constants of eq. (9) for a gas of heat-capacity ratio ``kappa`` and constant ``R``.
 
@@ -26,11 +29,13 @@ def flow_constants(kappa: float, R: float) -> tuple[float, float, float]:
     return C1, C2, p_cr
 
 
+@jitable
 def subsonic_factor(r: float, kappa: float) -> float:
     """The subsonic shape ``r^(1/kappa) sqrt(1 - r^((kappa-1)/kappa))`` of eq. (8), -."""
     return r ** (1.0 / kappa) * math.sqrt(max(0.0, 1.0 - r ** ((kappa - 1.0) / kappa)))
 
 
+@jitable
 def mass_flow(
     A: float,
     c_f: float,
@@ -67,6 +72,7 @@ def mass_flow(
     return scale * C2 * subsonic_factor(b_lam, kappa) * (1.0 - r) / (1.0 - b_lam)
 
 
+@jitable
 def signed_flow(
     A: float,
     c_f: float,

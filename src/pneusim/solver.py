@@ -176,6 +176,8 @@ class _Run:
         self.n_steps = 0
         self.h_last = 1e-5
         self._dy = np.zeros(NY)
+        self._no_t = np.zeros(1)
+        self._no_w = np.zeros((1, 1))
         self._out = np.zeros(NO)
         self._w = np.zeros(sysm.n_waves(k))
         self.rows_t: list[float] = []
@@ -190,9 +192,13 @@ class _Run:
         self.cond: tuple[int, float, float] | None = None
 
     # --- model calls -----------------------------------------------------------------
+    def _hist(self) -> tuple[np.ndarray, np.ndarray, int]:
+        h = self.hist
+        return (h.t, h.w, h.n) if h is not None else (self._no_t, self._no_w, 0)
+
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         dy = np.empty(NY)
-        sysm.evaluate(t, y, self.k, self.d, self.hist, dy, self._out)
+        sysm.evaluate(t, y, self.k, self.d, *self._hist(), dy, self._out)
         return dy
 
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -210,21 +216,21 @@ class _Run:
 
     def outputs(self, t: float, y: np.ndarray) -> np.ndarray:
         out = np.empty(NO)
-        sysm.evaluate(t, y, self.k, self.d, self.hist, self._dy, out)
+        sysm.evaluate(t, y, self.k, self.d, *self._hist(), self._dy, out)
         return out
 
     def store_waves(self, t: float, y: np.ndarray) -> None:
         if self.hist is None:
             return
         out = self.outputs(t, y)
-        sysm.emitted_waves(t, y, self.k, self.d, self.hist, out, self._w)
+        sysm.emitted_waves(t, self.k, self.hist.t, self.hist.w, self.hist.n, out, self._w)
         self.hist.append(t, self._w)
 
     def events(self, y: np.ndarray) -> np.ndarray:
-        g = [friction.INACTIVE] * (2 * friction.N_EVENTS + 1)
+        g = np.full(2 * friction.N_EVENTS + 1, friction.INACTIVE)
         sysm.body_events(y, self.k, self.d, g)
         g[-1] = self.condition_value(y)
-        return np.array(g)
+        return g
 
     def condition_value(self, y: np.ndarray) -> float:
         if self.cond is None:

@@ -43,6 +43,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import bridging_valve, chambers, control_valve, cylinder, friction, tubes
+from ._jit import jitable
 from .orifice import flow_constants, signed_flow
 from .params import System
 
@@ -158,6 +159,7 @@ def n_waves(k: Constants) -> int:
     return 4 * k.n_seg if k.has_tube else 0
 
 
+@jitable
 def valve_areas(x_s: float, k: Constants) -> tuple[float, float, float, float]:
     """The four metering-edge areas ``(A_sup1, A_ex1, A_sup2, A_ex2)``, m^2."""
     return (control_valve.area_in(x_s, k.p_w, k.R_h, k.n_h),
@@ -166,17 +168,20 @@ def valve_areas(x_s: float, k: Constants) -> tuple[float, float, float, float]:
             control_valve.area_ex(-x_s, k.p_w, k.R_h, k.n_h))
 
 
+@jitable
 def bridge_opening(t: float, d: np.ndarray, k: Constants) -> float:
     """The bridge's opening ``b(t)`` from its last command, -."""
     return bridging_valve.opening(t, d[D_TCMD], d[D_BCMD], d[D_BSTART], k.t_sw)
 
 
+@jitable
 def _line_exit_temperature(T_in: float, q: float, k: Constants) -> float:
     """Temperature at which air that entered a tube at ``T_in`` leaves it, K."""
     return tubes.exit_temperature(T_in, k.T_w, q, k.L_t, k.D_t, k.mu, k.c_p, k.k_gas,
                                   k.Re_lam, k.Re_turb)
 
 
+@jitable
 def _valve_inflow_temperature(q_sup: float, q_ex: float, k: Constants) -> float:
     """Temperature of the air the valve pushes into a tube (supply and/or ambient), K."""
     a = q_sup if q_sup > 0.0 else 0.0
@@ -186,12 +191,14 @@ def _valve_inflow_temperature(q_sup: float, q_ex: float, k: Constants) -> float:
     return (a * k.Ts + b * k.Ta) / (a + b)
 
 
-def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, hist: tubes.WaveHistory | None,
-             dy: np.ndarray, out: np.ndarray) -> None:
+@jitable
+def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarray,
+             hw: np.ndarray, hn: int, dy: np.ndarray, out: np.ndarray) -> None:
     """Fill ``dy`` with the state derivatives and ``out`` with the algebraic outputs.
 
     Assembles eq. (1) (piston and load with stick-slip and stops), eq. (7) (spool), eq.
     (8)-(11) (metering edges), the tubes (eq. 3-6), the bridge and the chamber model.
+    ``ht[:hn]``, ``hw[:hn]`` are the tubes' wave history (times, waves; unused without tubes).
     """
     x, v, x_s, v_s = y[I_X], y[I_V], y[I_XS], y[I_VS]
     P1, T1, P2, T2 = y[I_P1], y[I_T1], y[I_P2], y[I_T2]
@@ -206,10 +213,10 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, hist: tubes.W
     if k.has_tube:
         N = k.n_seg
         tq = t - k.tau
-        c1v = hist.at(tq, N)
-        c1c = hist.at(tq, N - 1)
-        c2v = hist.at(tq, 3 * N)
-        c2c = hist.at(tq, 3 * N - 1)
+        c1v = tubes.wave_at(ht, hw, hn, tq, N)
+        c1c = tubes.wave_at(ht, hw, hn, tq, N - 1)
+        c2v = tubes.wave_at(ht, hw, hn, tq, 3 * N)
+        c2c = tubes.wave_at(ht, hw, hn, tq, 3 * N - 1)
         q1 = tubes.chamber_end_flow(c1c, P1, k.Zc)
         q2 = tubes.chamber_end_flow(c2c, P2, k.Zc)
         # Air leaving a chamber reaches the valve warmed or cooled by the tube's wall.
@@ -329,11 +336,12 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, hist: tubes.W
     out[O_V2] = V2
 
 
-def emitted_waves(t: float, y: np.ndarray, k: Constants, d: np.ndarray,
-                  hist: tubes.WaveHistory, out: np.ndarray, w: np.ndarray) -> None:
+@jitable
+def emitted_waves(t: float, k: Constants, ht: np.ndarray, hw: np.ndarray, hn: int,
+                  out: np.ndarray, w: np.ndarray) -> None:
     """Fill ``w`` with the waves every segment end sends at time ``t``.
 
-    ``out`` must hold :func:`evaluate`'s outputs at ``(t, y)``. Layout per tube (offset
+    ``out`` must hold :func:`evaluate`'s outputs at time ``t``. Layout per tube (offset
     ``2 N`` for tube 2): ``w[k]`` leaves segment ``k`` towards the chamber, ``w[N + k]``
     leaves it towards the valve.
     """
@@ -344,13 +352,13 @@ def emitted_waves(t: float, y: np.ndarray, k: Constants, d: np.ndarray,
         o = 2 * N * tube
         q_line = (out[O_QSUP1] - out[O_QEX1]) if tube == 0 else (out[O_QSUP2] - out[O_QEX2])
         q_ch = out[O_QIN1] if tube == 0 else out[O_QIN2]
-        c_valve = hist.at(tq, o + N)
-        c_chamber = hist.at(tq, o + N - 1)
+        c_valve = tubes.wave_at(ht, hw, hn, tq, o + N)
+        c_chamber = tubes.wave_at(ht, hw, hn, tq, o + N - 1)
         w[o] = c_valve + 2.0 * k.Zc * q_line
         w[o + 2 * N - 1] = c_chamber - 2.0 * k.Zc * q_ch
         for j in range(N - 1):
-            c_left = hist.at(tq, o + j)
-            c_right = hist.at(tq, o + N + j + 1)
+            c_left = tubes.wave_at(ht, hw, hn, tq, o + j)
+            c_right = tubes.wave_at(ht, hw, hn, tq, o + N + j + 1)
             qj = tubes.junction_flow(c_left, c_right, k.Zc, N - 1, k.L_t, k.D_t, k.A_t, k.mu,
                                      k.R, T_line, k.Re_lam, k.Re_turb)
             w[o + N + j] = c_left - 2.0 * k.Zc * qj
@@ -374,19 +382,17 @@ def tube_content(k: Constants, P: float) -> float:
     return P * k.A_t * k.L_t / (k.c_w * k.c_w) if k.has_tube else 0.0
 
 
-def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: list) -> None:
+@jitable
+def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: np.ndarray) -> None:
     """Event functions of the piston (``g[0:5]``) and the spool (``g[5:10]``)."""
     mode = int(d[D_PMODE])
     held = mode == friction.HELD or mode == friction.LOCKED
     v = 0.0 if held else y[I_V]
     F_net = cylinder.net_force(y[I_P1], y[I_P2], v, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
-    gp = friction.event_values(mode, d[D_PS], y[I_X], v, F_net, -0.5 * k.L, 0.5 * k.L,
-                               k.F_stick, k.dV)
+    friction.event_values_into(g[0:friction.N_EVENTS], mode, d[D_PS], y[I_X], v, F_net,
+                               -0.5 * k.L, 0.5 * k.L, k.F_stick, k.dV)
     smode = int(d[D_SMODE])
     vs = 0.0 if smode == friction.HELD else y[I_VS]
     F_s = control_valve.spool_force(y[I_XS], vs, d[D_U], k.k_s, k.c_s, k.K_f)
-    gs = friction.event_values(smode, d[D_SS], y[I_XS], vs, F_s, -k.x_s_max, k.x_s_max,
-                               k.F_fs, k.dV_s)
-    for i in range(friction.N_EVENTS):
-        g[i] = gp[i]
-        g[friction.N_EVENTS + i] = gs[i]
+    friction.event_values_into(g[friction.N_EVENTS:2 * friction.N_EVENTS], smode, d[D_SS],
+                               y[I_XS], vs, F_s, -k.x_s_max, k.x_s_max, k.F_fs, k.dV_s)

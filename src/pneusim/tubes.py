@@ -41,19 +41,23 @@ import math
 
 import numpy as np
 
+from ._jit import jitable
 from .orifice import signed_flow
 
 
+@jitable
 def wave_speed(R: float, T: float, kappa: float, adiabatic: bool) -> float:
     """Wave speed in the tube, ``sqrt(R T)`` or ``sqrt(kappa R T)``, m/s."""
     return math.sqrt((kappa if adiabatic else 1.0) * R * T)
 
 
+@jitable
 def reynolds(q: float, D_t: float, mu: float) -> float:
     """Reynolds number of a mass flow ``q`` (kg/s) in a tube of bore ``D_t``, ``4|q|/(pi D mu)``."""
     return 4.0 * abs(q) / (math.pi * D_t * mu)
 
 
+@jitable
 def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
                            Re_turb: float) -> float:
     """Flow resistance ``R_t`` of eq. (4)-(6), Pa s / m^2.
@@ -70,6 +74,7 @@ def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
     return lam + (turb - lam) * (Re - Re_lam) / (Re_turb - Re_lam)
 
 
+@jitable
 def nusselt(Re: float, Pr: float, Re_lam: float, Re_turb: float) -> float:
     """Nusselt number of fully developed flow in a tube, -.
 
@@ -85,6 +90,7 @@ def nusselt(Re: float, Pr: float, Re_lam: float, Re_turb: float) -> float:
     return 3.66 + (turb - 3.66) * (Re - Re_lam) / (Re_turb - Re_lam)
 
 
+@jitable
 def exit_temperature(T_in: float, T_w: float, q: float, L_t: float, D_t: float, mu: float,
                      c_p: float, k_gas: float, Re_lam: float, Re_turb: float) -> float:
     """Temperature of air leaving a tube it entered at ``T_in`` with mass flow ``q``, K.
@@ -101,6 +107,7 @@ def exit_temperature(T_in: float, T_w: float, q: float, L_t: float, D_t: float, 
     return T_w + (T_in - T_w) * math.exp(-ntu)
 
 
+@jitable
 def line_resistance(R_t: float, L_t: float, R: float, T: float, P: float, A_t: float) -> float:
     """Lumped resistance of a whole line at mean pressure ``P``, ``R_t L_t R T / (P A_t)``.
 
@@ -109,11 +116,13 @@ def line_resistance(R_t: float, L_t: float, R: float, T: float, P: float, A_t: f
     return R_t * L_t * R * T / (P * A_t)
 
 
+@jitable
 def attenuation(R_t: float, R: float, T: float, L_t: float, P: float, c: float) -> float:
     """Seed's eq. (3) attenuation of a wave front, ``exp(-R_t R T L_t / (2 P c))``, -."""
     return math.exp(-R_t * R * T * L_t / (2.0 * P * c))
 
 
+@jitable
 def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_t: float,
                   D_t: float, A_t: float, mu: float, R: float, T: float, Re_lam: float,
                   Re_turb: float) -> float:
@@ -148,6 +157,7 @@ def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_
     return j if dc > 0.0 else -j
 
 
+@jitable
 def chamber_end_flow(c_arr: float, P: float, Zc: float) -> float:
     """Mass flow a line delivers into the chamber it feeds (negative: out of it), kg/s.
 
@@ -158,6 +168,17 @@ def chamber_end_flow(c_arr: float, P: float, Zc: float) -> float:
     return q if q < cap else cap
 
 
+@jitable
+def _node_residual(p: float, c_arr: float, Zc: float, cap: float, A_sup: float, A_ex: float,
+                   c_f: float, Ps: float, Ts: float, Pa: float, Ta: float, T_line: float,
+                   kappa: float, C1: float, C2: float, p_cr: float, b_lam: float) -> float:
+    """``c_arr + Z_c max(q(p), cap) - p`` for :func:`valve_end_node`, Pa."""
+    q = (signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
+         - signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam))
+    return c_arr + Zc * (q if q > cap else cap) - p
+
+
+@jitable
 def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: float, Ps: float,
                    Ts: float, Pa: float, Ta: float, T_line: float, kappa: float, C1: float,
                    C2: float, p_cr: float, b_lam: float) -> tuple[float, float, float]:
@@ -165,26 +186,23 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
 
     Solves ``p = c_arr + Z_c q(p)`` with ``q(p) = q_sup(p) - q_ex(p)`` the flow into the
     line, ``q_sup`` from the supply through the supply edge (area ``A_sup``) and ``q_ex`` to
-    the exhaust through the exhaust edge (``A_ex``), eq. (8) for each. ``f(p) = c_arr + Z_c
-    q(p) - p`` falls strictly with ``p`` and changes sign on ``[c_arr / 2, max(Ps, c_arr)]``;
-    the root is found by the Illinois (modified regula falsi) method. When the line would
-    deliver more than Mach 1 allows, the exhaust edge passes what the line delivers.
+    the exhaust through the exhaust edge (``A_ex``), eq. (8) for each; ``T_line`` is the
+    temperature of air leaving the line through the valve. ``f(p) = c_arr + Z_c q(p) - p``
+    falls strictly with ``p`` and changes sign on ``[c_arr / 2, max(Ps, c_arr)]``; the root
+    is found by the Illinois (modified regula falsi) method. When the line would deliver more
+    than Mach 1 allows, the exhaust edge passes what the line delivers.
 
     Returns ``(p, q_sup, q_ex)`` in Pa, kg/s, kg/s.
     """
     if A_sup <= 0.0 and A_ex <= 0.0:
         return c_arr, 0.0, 0.0
     cap = -c_arr / (2.0 * Zc)
-
-    def f(p: float) -> float:
-        q = (signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
-             - signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam))
-        return c_arr + Zc * (q if q > cap else cap) - p
-
     a = 0.5 * c_arr
     b = Ps if Ps > c_arr else c_arr
-    fa = f(a)
-    fb = f(b)
+    fa = _node_residual(a, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa,
+                        C1, C2, p_cr, b_lam)
+    fb = _node_residual(b, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa,
+                        C1, C2, p_cr, b_lam)
     if fa <= 0.0:
         p = a
     elif fb >= 0.0:
@@ -194,7 +212,8 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
         p = a
         for _ in range(200):
             p = (a * fb - b * fa) / (fb - fa)
-            fp = f(p)
+            fp = _node_residual(p, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
+                                kappa, C1, C2, p_cr, b_lam)
             if fp == 0.0 or abs(b - a) <= 1e-13 * b:
                 break
             if fp > 0.0:
@@ -212,6 +231,36 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     if q_sup - q_ex < cap:
         q_ex = q_sup - cap
     return p, q_sup, q_ex
+
+
+@jitable
+def wave_at(ts: np.ndarray, ws: np.ndarray, n: int, t: float, k: int) -> float:
+    """Wave ``k`` sent at time ``t``, interpolated linearly in a history, Pa.
+
+    ``ts[:n]`` are the stored times (increasing), ``ws[:n, k]`` the waves. Before the first
+    time the first waves hold (the line at rest). A time past the last stored one is an
+    error: no step may read a future value.
+    """
+    if t <= ts[0]:
+        return ws[0, k]
+    last = ts[n - 1]
+    if t >= last:
+        if t > last * (1.0 + 1e-12) + 1e-15:
+            raise RuntimeError(
+                "transport delay: a wave past the last computed time was asked for "
+                "(a step longer than the delay)"
+            )
+        return ws[n - 1, k]
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ts[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    frac = (t - ts[lo]) / (ts[hi] - ts[lo])
+    return ws[lo, k] + frac * (ws[hi, k] - ws[lo, k])
 
 
 class WaveHistory:
@@ -256,18 +305,4 @@ class WaveHistory:
 
     def at(self, t: float, k: int) -> float:
         """Wave ``k`` sent at time ``t`` (linear interpolation), Pa."""
-        n = self.n
-        ts = self.t
-        if t <= ts[0]:
-            return float(self.w[0, k])
-        if t >= ts[n - 1]:
-            if t > ts[n - 1] * (1.0 + 1e-12) + 1e-15:
-                raise RuntimeError(
-                    f"transport delay: the wave at t = {t:.9g} s is asked for, but only "
-                    f"t <= {ts[n - 1]:.9g} s is known (a step longer than the delay)"
-                )
-            return float(self.w[n - 1, k])
-        i = int(np.searchsorted(ts[:n], t, side="right")) - 1
-        t0 = ts[i]
-        frac = (t - t0) / (ts[i + 1] - t0)
-        return float(self.w[i, k] + frac * (self.w[i + 1, k] - self.w[i, k]))
+        return float(wave_at(self.t, self.w, self.n, t, k))

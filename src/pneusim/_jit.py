@@ -1,0 +1,28 @@
+"""The decorator that lets one copy of each equation serve both engines.
+
+``jitable`` leaves a function a plain Python function when it is called from Python (the
+readable reference path, integrated by scipy) and lets numba compile it when it is called
+from compiled code (the fast engine, :mod:`pneusim.engine`). Without numba it does nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TypeVar
+
+F = TypeVar("F", bound=Callable)
+
+try:  # pragma: no cover - the branch taken depends on the installation
+    from numba.extending import register_jitable as _register
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+    def _register(f):  # type: ignore[no-redef]
+        return f
+
+
+def jitable(f: F) -> F:
+    """Mark ``f`` as callable from compiled code; from Python it stays ``f`` itself."""
+    return _register(f)
