@@ -37,7 +37,6 @@ from .system import (
     D_PMODE,
     D_PS,
     D_SMODE,
-    D_SS,
     D_TCMD,
     D_U,
     I_P1,
@@ -265,44 +264,10 @@ class _Run:
 
     # --- discrete transitions ----------------------------------------------------------
     def settle(self, y: np.ndarray) -> None:
-        """Let held bodies break away at once where the forces say so."""
-        k, d = self.k, self.d
-        if int(d[D_PMODE]) == friction.HELD:
-            F = sysm.cylinder.net_force(y[I_P1], y[I_P2], 0.0, k.Pa, k.A1, k.A2, k.Ar, k.beta,
-                                        k.F_L)
-            d[D_PMODE], d[D_PS] = friction.settle(friction.HELD, d[D_PS], y[I_X], F,
-                                                  -0.5 * k.L, 0.5 * k.L, k.F_stick)
-        if int(d[D_SMODE]) == friction.HELD:
-            F = sysm.control_valve.spool_force(y[I_XS], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
-            d[D_SMODE], d[D_SS] = friction.settle(friction.HELD, d[D_SS], y[I_XS], F,
-                                                  -k.x_s_max, k.x_s_max, k.F_fs)
+        sysm.settle_modes(y, self.d, self.k)
 
     def apply_body_event(self, ie: int, y: np.ndarray) -> None:
-        k, d = self.k, self.d
-        spool = ie >= friction.N_EVENTS
-        ev = ie - friction.N_EVENTS if spool else ie
-        im, isg = (D_SMODE, D_SS) if spool else (D_PMODE, D_PS)
-        ix, iv = (I_XS, I_VS) if spool else (I_X, I_V)
-        lim = k.x_s_max if spool else 0.5 * k.L
-        F_stick = k.F_fs if spool else k.F_stick
-        dV = k.dV_s if spool else k.dV
-        mode = int(d[im])
-        if spool:
-            F = sysm.control_valve.spool_force(y[ix], y[iv], d[D_U], k.k_s, k.c_s, k.K_f)
-        else:
-            F = sysm.cylinder.net_force(y[I_P1], y[I_P2], y[iv], k.Pa, k.A1, k.A2, k.Ar,
-                                        k.beta, k.F_L)
-        new_mode, s, stop = friction.transition(mode, d[isg], ev, y[iv], F, F_stick)
-        if stop:
-            y[iv] = 0.0
-        if ev == 3 and mode != friction.HELD:
-            y[ix] = lim
-        elif ev == 4 and mode != friction.HELD:
-            y[ix] = -lim
-        elif new_mode == friction.SLIP and mode == friction.BAND:
-            y[iv] = math.copysign(dV, y[iv])
-        d[im] = new_mode
-        d[isg] = s
+        sysm.apply_body_event(ie, y, self.d, self.k)
 
     # --- integration -------------------------------------------------------------------
     def make_solver(self, t: float, y: np.ndarray, t_bound: float):
@@ -433,26 +398,8 @@ class _Run:
         self.settle(self.y)
 
 
-SIGNAL_INDEX = {"x": 0, "v": 1, "speed": 2, "P1": 3, "P2": 4, "dP": 5, "x_s": 6}
-
-
-def signal_value(signal: int, y: np.ndarray, d: np.ndarray) -> float:
-    """Value of a condition signal (index into :data:`SIGNAL_INDEX`) in state ``y``."""
-    held = int(d[D_PMODE]) in (friction.HELD, friction.LOCKED)
-    v = 0.0 if held else y[I_V]
-    if signal == 0:
-        return y[I_X]
-    if signal == 1:
-        return v
-    if signal == 2:
-        return abs(v)
-    if signal == 3:
-        return y[I_P1]
-    if signal == 4:
-        return y[I_P2]
-    if signal == 5:
-        return y[I_P1] - y[I_P2]
-    return y[I_XS]
+SIGNAL_INDEX = sysm.SIGNAL_INDEX
+signal_value = sysm.signal_value
 
 
 def compile_condition(cond: Condition, system: System) -> tuple[int, float, float]:

@@ -396,3 +396,78 @@ def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: np.ndarray) -> No
     F_s = control_valve.spool_force(y[I_XS], vs, d[D_U], k.k_s, k.c_s, k.K_f)
     friction.event_values_into(g[friction.N_EVENTS:2 * friction.N_EVENTS], smode, d[D_SS],
                                y[I_XS], vs, F_s, -k.x_s_max, k.x_s_max, k.F_fs, k.dV_s)
+
+
+SIGNAL_INDEX = {"x": 0, "v": 1, "speed": 2, "P1": 3, "P2": 4, "dP": 5, "x_s": 6}
+"""Index of each condition signal of :mod:`pneusim.scenario`."""
+
+
+@jitable
+def signal_value(signal: int, y: np.ndarray, d: np.ndarray) -> float:
+    """Value of a condition signal (index into :data:`SIGNAL_INDEX`) in state ``y``."""
+    held = int(d[D_PMODE]) == friction.HELD or int(d[D_PMODE]) == friction.LOCKED
+    v = 0.0 if held else y[I_V]
+    if signal == 0:
+        return y[I_X]
+    if signal == 1:
+        return v
+    if signal == 2:
+        return abs(v)
+    if signal == 3:
+        return y[I_P1]
+    if signal == 4:
+        return y[I_P2]
+    if signal == 5:
+        return y[I_P1] - y[I_P2]
+    return y[I_XS]
+
+
+@jitable
+def settle_modes(y: np.ndarray, d: np.ndarray, k: Constants) -> None:
+    """Let held bodies (piston, spool) break away at once where the forces say so."""
+    if int(d[D_PMODE]) == friction.HELD:
+        F = cylinder.net_force(y[I_P1], y[I_P2], 0.0, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
+        mode, s = friction.settle(friction.HELD, d[D_PS], y[I_X], F, -0.5 * k.L, 0.5 * k.L,
+                                  k.F_stick)
+        d[D_PMODE] = mode
+        d[D_PS] = s
+    if int(d[D_SMODE]) == friction.HELD:
+        F = control_valve.spool_force(y[I_XS], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
+        mode, s = friction.settle(friction.HELD, d[D_SS], y[I_XS], F, -k.x_s_max, k.x_s_max,
+                                  k.F_fs)
+        d[D_SMODE] = mode
+        d[D_SS] = s
+
+
+@jitable
+def apply_body_event(ie: int, y: np.ndarray, d: np.ndarray, k: Constants) -> None:
+    """Switch the mode of the piston (events 0-4) or the spool (5-9) after event ``ie``.
+
+    Sets the velocity to zero where the body sticks or hits a stop, puts it exactly on the
+    stop, or exactly on the band edge when it starts to slide.
+    """
+    spool = ie >= friction.N_EVENTS
+    ev = ie - friction.N_EVENTS if spool else ie
+    im = D_SMODE if spool else D_PMODE
+    isg = D_SS if spool else D_PS
+    ix = I_XS if spool else I_X
+    iv = I_VS if spool else I_V
+    lim = k.x_s_max if spool else 0.5 * k.L
+    F_stick = k.F_fs if spool else k.F_stick
+    dV = k.dV_s if spool else k.dV
+    mode = int(d[im])
+    if spool:
+        F = control_valve.spool_force(y[ix], y[iv], d[D_U], k.k_s, k.c_s, k.K_f)
+    else:
+        F = cylinder.net_force(y[I_P1], y[I_P2], y[iv], k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
+    new_mode, s, stop = friction.transition(mode, d[isg], ev, y[iv], F, F_stick)
+    if stop:
+        y[iv] = 0.0
+    if ev == 3 and mode != friction.HELD:
+        y[ix] = lim
+    elif ev == 4 and mode != friction.HELD:
+        y[ix] = -lim
+    elif new_mode == friction.SLIP and mode == friction.BAND:
+        y[iv] = dV if y[iv] >= 0.0 else -dV
+    d[im] = new_mode
+    d[isg] = s
