@@ -100,7 +100,12 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     system = System() if system is None else system
     scenario = reference_task(False) if scenario is None else scenario
     options = SolverOptions() if options is None else options
-    run = integrate_scenario(system, scenario, options)
+    if options.engine == "compiled":
+        from .engine import CompiledRun
+
+        run = CompiledRun(system, scenario, options)
+    else:
+        run = integrate_scenario(system, scenario, options)
     k = run.k
     Y = np.array(run.rows_y)
     O = np.array(run.rows_o)

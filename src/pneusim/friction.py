@@ -90,9 +90,11 @@ def event_values_into(g: np.ndarray, mode: int, s: float, x: float, v: float, F_
     for k in range(N_EVENTS):
         g[k] = INACTIVE
     if mode == HELD:
-        if x < x_hi:
+        # A body resting on a stop (to rounding) cannot break away into it.
+        tol = 1e-9 * (x_hi - x_lo)
+        if x < x_hi - tol:
             g[0] = F_net - F_stick
-        if x > x_lo:
+        if x > x_lo + tol:
             g[1] = -F_net - F_stick
     elif mode == BAND:
         g[0] = v - dV
@@ -144,9 +146,10 @@ def transition(mode: int, s: float, event: int, v: float, F_net: float,
 def settle(mode: int, s: float, x: float, F_net: float, x_lo: float, x_hi: float,
            F_stick: float) -> tuple[int, float]:
     """Mode of a held body that must break away at once (``|F_net| > F_stick``, free side)."""
+    tol = 1e-9 * (x_hi - x_lo)
     if mode == HELD:
-        if F_net > F_stick and x < x_hi:
+        if F_net > F_stick and x < x_hi - tol:
             return BAND, 1.0
-        if -F_net > F_stick and x > x_lo:
+        if -F_net > F_stick and x > x_lo + tol:
             return BAND, -1.0
     return mode, s

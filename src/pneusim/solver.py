@@ -55,6 +55,7 @@ from .system import (
 from .tubes import WaveHistory
 
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853")
+ENGINES = ("scipy", "compiled")
 
 
 class SimulationError(RuntimeError):
@@ -75,6 +76,7 @@ class SimulationError(RuntimeError):
 class SolverOptions:
     """How to integrate: method, tolerances, step limits and the output grid."""
 
+    engine: str = "scipy"
     method: str = "Radau"
     rtol: float = 1e-6
     max_step: float = 1e-3
@@ -82,6 +84,10 @@ class SolverOptions:
     max_steps: int = 2_000_000
 
     def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ParameterError(
+                f"solver.engine = {self.engine!r}: must be one of {', '.join(ENGINES)}"
+            )
         if self.method not in METHODS:
             raise ParameterError(
                 f"solver.method = {self.method!r}: must be one of {', '.join(METHODS)}"

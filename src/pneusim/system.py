@@ -471,3 +471,14 @@ def apply_body_event(ie: int, y: np.ndarray, d: np.ndarray, k: Constants) -> Non
         y[iv] = dV if y[iv] >= 0.0 else -dV
     d[im] = new_mode
     d[isg] = s
+
+
+@jitable
+def hold_still(y_new: np.ndarray, y_old: np.ndarray, d: np.ndarray) -> None:
+    """Keep held bodies exactly where they are (no drift by rounding in a step)."""
+    if int(d[D_PMODE]) == friction.HELD or int(d[D_PMODE]) == friction.LOCKED:
+        y_new[I_X] = y_old[I_X]
+        y_new[I_V] = 0.0
+    if int(d[D_SMODE]) == friction.HELD:
+        y_new[I_XS] = y_old[I_XS]
+        y_new[I_VS] = 0.0
