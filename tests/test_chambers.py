@@ -12,18 +12,54 @@ from pneusim.chambers import (
     MODELS,
     POLYTROPIC,
     THERMAL,
-    chamber_rates,
     gas_mass,
     heat_flow,
-    isothermal_rate,
+    mass_energy_rates,
     polytropic_rate,
-    thermal_rates,
+    state_of,
 )
 
 R = 287.0
 K = 1.4
 CV = 717.5
 CP = 1004.5
+
+
+# The model integrates each chamber's mass m and internal energy U = m c_v T. The hand
+# values below are pressure and temperature rates; these wrappers turn the model's (m', U')
+# into them: P = (kappa - 1) U / V gives P' = ((kappa - 1) U' - P V') / V, and
+# T = U / (m c_v) gives T' = (U' - c_v T m') / (m c_v).
+def chamber_rates(model, P, T, V, Vdot, m_in, H_in, m_out, Q, R, kappa, T_w, a_in, a_out, a):
+    dm, dU = mass_energy_rates(model, P, T, V, Vdot, m_in, H_in, m_out, Q, R, kappa, T_w,
+                               a_in, a_out, a)
+    c_v = R / (kappa - 1)
+    m = P * V / (R * T)
+    if model == THERMAL:
+        return ((kappa - 1) * dU - P * Vdot) / V, (dU - c_v * T * dm) / (m * c_v)
+    T_fixed = T_w if model == ISOTHERMAL else T  # the polytropic model runs at its T
+    assert dU == pytest.approx(c_v * T_fixed * dm, rel=1e-12)  # U = m c_v T at constant T
+    return (R * T_fixed * dm - P * Vdot) / V, 0.0
+
+
+def thermal_rates(P, T, V, Vdot, m_in, H_in, m_out, Q, R, kappa):
+    return chamber_rates(THERMAL, P, T, V, Vdot, m_in, H_in, m_out, Q, R, kappa, 293.15,
+                         1.4, 1.0, 1.2)
+
+
+def isothermal_rate(P, V, Vdot, m_in, m_out, R, T_w):
+    return chamber_rates(ISOTHERMAL, P, T_w, V, Vdot, m_in, 0.0, m_out, 0.0, R, K, T_w,
+                         1.4, 1.0, 1.2)[0]
+
+
+def test_state_of_inverts_mass_and_energy():
+    # m = 1e-3 kg, T = 350 K in 1e-4 m^3: U = m c_v T = 1e-3 * 717.5 * 350 = 251.125 J,
+    # P = m R T / V = 1e-3 * 287 * 350 / 1e-4 = 1.0045e6 Pa
+    P, T = state_of(THERMAL, 1e-3, 251.125, 1e-4, R, K, 293.15)
+    assert (P, T) == (pytest.approx(1.0045e6), pytest.approx(350.0))
+    # isothermal and polytropic: T = T_w = 293.15 K, P = 1e-3 * 287 * 293.15 / 1e-4
+    for model in (ISOTHERMAL, POLYTROPIC):
+        P, T = state_of(model, 1e-3, 0.0, 1e-4, R, K, 293.15)
+        assert (P, T) == (pytest.approx(841340.5), 293.15)
 
 
 def test_adiabatic_compression():

@@ -18,15 +18,30 @@ KAPPA = REF.gas.kappa
 T0 = 293.15
 
 
-def run(system, steps, initial=None, locked=False, **opt):
+ENGINES = ["scipy", "compiled"]
+
+
+@pytest.fixture(params=ENGINES)
+def engine(request):
+    """Every physics check holds on both engines: scipy's Radau and the compiled one."""
+    return request.param
+
+
+def opts(engine, **kw):
+    return pneusim.SolverOptions(engine=engine, **kw)
+
+
+def run(system, steps, initial=None, locked=False, engine="scipy", **opt):
     scen = Scenario("test", tuple(steps), initial or Initial(), locked=locked)
-    return pneusim.simulate(system, scen, pneusim.SolverOptions(**opt))
+    return pneusim.simulate(system, scen, opts(engine, **opt))
 
 
-@pytest.fixture(scope="module", params=["thermal", "isothermal"])
+@pytest.fixture(scope="module", params=[(m, e) for m in ("thermal", "isothermal")
+                                        for e in ENGINES], ids=lambda p: "-".join(p))
 def bridging_run(request):
-    system = REF.with_overrides({"chamber.model": request.param})
-    return pneusim.simulate(system, pneusim.reference_task(True))
+    model, engine = request.param
+    system = REF.with_overrides({"chamber.model": model})
+    return pneusim.simulate(system, pneusim.reference_task(True), opts(engine))
 
 
 # --- mass conservation ----------------------------------------------------------------
@@ -65,13 +80,13 @@ def no_tube(**kw):
     return REF.with_overrides({"tube.L_t": 0.0, **kw})
 
 
-def test_bridge_alone_conserves_total_mass_and_internal_energy():
+def test_bridge_alone_conserves_total_mass_and_internal_energy(engine):
     # h = 0, piston held, valve closed: the bridge moves air and internal energy between the
     # chambers only, so m1 + m2 and P1 V1 + P2 V2 (= (kappa - 1) U) stay constant, and the
     # common pressure is (P1 V1 + P2 V2) / (V1 + V2).
     system = no_tube(**{"chamber.h": 0.0})
     r = run(system, [Step("bridge", valve=0.0, bridge=True, duration=0.2)],
-            Initial(x=0.03, P1=PA, P2=PS), locked=True)
+            Initial(x=0.03, P1=PA, P2=PS), locked=True, engine=engine)
     d = r.timeseries
     mass = d.m1 + d.m2
     # Both masses are derived from the integrated P and T: conserved to rtol = 1e-6.
@@ -88,7 +103,7 @@ def test_bridge_alone_conserves_total_mass_and_internal_energy():
 # --- flows against closed forms --------------------------------------------------------
 
 @pytest.mark.parametrize("model", ["thermal", "isothermal"])
-def test_locked_piston_fill_starts_at_the_choked_flow_slope(model):
+def test_locked_piston_fill_starts_at_the_choked_flow_slope(model, engine):
     # Spool held fully open against its stop, chamber 1 at ambient, no tube: the flow is
     # choked, m' = c_f A C1 Ps / sqrt(Ts). The thermal model charges at
     # P1' = kappa R Ts m' / V1 (air enters at Ts, no heat yet since T1 = T_w), the
@@ -96,7 +111,8 @@ def test_locked_piston_fill_starts_at_the_choked_flow_slope(model):
     system = no_tube(**{"chamber.model": model})
     x0 = -0.05
     r = run(system, [Step("fill", valve=1.0, duration=2e-4)],
-            Initial(x=x0, P1=PA, P2=PA, x_s=2.1e-3), locked=True, dt_out=1e-5)
+            Initial(x=x0, P1=PA, P2=PA, x_s=2.1e-3), locked=True, dt_out=1e-5,
+            engine=engine)
     d = r.timeseries
     C1, _, _ = flow_constants(KAPPA, R)
     A = 6 * math.pi * 1e-3**2
@@ -107,12 +123,12 @@ def test_locked_piston_fill_starts_at_the_choked_flow_slope(model):
     assert measured == pytest.approx(slope, rel=5e-3)
 
 
-def test_first_pressure_rise_behind_a_1m_tube_arrives_after_L_over_c():
+def test_first_pressure_rise_behind_a_1m_tube_arrives_after_L_over_c(engine):
     # Wave speed sqrt(R T) = 290 m/s: the chamber feels the opened valve 3.45 ms later.
     delay = 1.0 / math.sqrt(R * T0)
     r = run(REF, [Step("fill", valve=1.0, duration=8e-3)],
             Initial(x=-0.05, P1=PA, P2=PA, x_s=2.1e-3), locked=True, dt_out=5e-5,
-            max_step=5e-5)
+            max_step=5e-5, engine=engine)
     d = r.timeseries
     before = d[d.t < 0.97 * delay]
     after = d[d.t > 1.1 * delay]
@@ -122,13 +138,13 @@ def test_first_pressure_rise_behind_a_1m_tube_arrives_after_L_over_c():
     assert d[d.t < 0.2 * delay].p_v1.iloc[-1] - PA > 0.5 * PA
 
 
-def test_steady_flow_through_a_tube_drops_the_pressure_of_eq_4_to_6():
+def test_steady_flow_through_a_tube_drops_the_pressure_of_eq_4_to_6(engine):
     # Supply -> tube 1 -> chamber 1 -> bridge -> chamber 2 -> tube 2 -> exhaust, piston
     # held. In steady flow both ends of tube 1 carry the same flow q and the drop is
     # R_t u L_t with u = q / (rho A_t), rho at the mean pressure, R_t of eq. (5)/(6).
     system = REF.with_overrides({"chamber.model": "isothermal"})
     r = run(system, [Step("flow", valve=1.0, bridge=True, duration=0.3)],
-            Initial(x=0.0, P1=PA, P2=PA, x_s=2.1e-3), locked=True)
+            Initial(x=0.0, P1=PA, P2=PA, x_s=2.1e-3), locked=True, engine=engine)
     last = r.timeseries.iloc[-1]
     q = last.mdot_in1
     assert last.mdot_sup1 - last.mdot_ex1 == pytest.approx(q, rel=1e-3)
@@ -143,11 +159,11 @@ def test_steady_flow_through_a_tube_drops_the_pressure_of_eq_4_to_6():
     assert last.p_v1 - last.P1 == pytest.approx(R_t * u * 1.0, rel=0.01)
 
 
-def test_tiny_chamber_behind_a_long_tube_stays_stable():
+def test_tiny_chamber_behind_a_long_tube_stays_stable(engine):
     # 0.1 cm^3 dead volume at the retracted end behind a 10 m tube, valve fully open.
     system = REF.with_overrides({"cylinder.V01": 1e-7, "tube.L_t": 10.0})
     r = run(system, [Step("fill", valve=1.0, duration=0.4)],
-            Initial(x="retracted", P1=PA, P2=PA), locked=True)
+            Initial(x="retracted", P1=PA, P2=PA), locked=True, engine=engine)
     d = r.timeseries
     assert np.all(np.isfinite(d.P1))
     assert d.P1.min() > 0.5 * PA
@@ -156,13 +172,13 @@ def test_tiny_chamber_behind_a_long_tube_stays_stable():
     assert (d.m1 > 0).all()
 
 
-def test_spool_step_response_has_the_natural_frequency_sqrt_2ks_over_Ms():
+def test_spool_step_response_has_the_natural_frequency_sqrt_2ks_over_Ms(engine):
     # Without Coulomb friction the spool is a damped oscillator:
     # M_s x'' + c_s x' + 2 k_s x = K_f u, wn = sqrt(2 k_s / M_s), zeta = c_s / (2 sqrt(2 k_s M_s)).
     system = no_tube(**{"valve.F_fs": 0.0})
     u = 0.5
     r = run(system, [Step("cmd", valve=u, duration=0.02)], Initial(x=0.0, P1=PA, P2=PA),
-            locked=True, dt_out=1e-4, rtol=1e-8)
+            locked=True, dt_out=1e-4, rtol=1e-8, engine=engine)
     d = r.timeseries
     k_s, M_s, c_s, K_f = 5685.0, 0.02, 21.1, 24.0
     wn = math.sqrt(2 * k_s / M_s)
@@ -178,13 +194,14 @@ def test_spool_step_response_has_the_natural_frequency_sqrt_2ks_over_Ms():
 
 
 @pytest.mark.parametrize("force,moves", [(35.0, False), (45.0, True)])
-def test_piston_sticks_below_F_stick_and_moves_above(force, moves):
+def test_piston_sticks_below_F_stick_and_moves_above(force, moves, engine):
     # Valve closed, chamber 2 at ambient: the net force is (P1 - Pa) A1 with P1 set to give
     # 35 N (below F_stick = 40 N) or 45 N (above).
     A1 = math.pi * 0.032**2 / 4
     P1 = PA + force / A1
     system = no_tube()
-    r = run(system, [Step("hold", valve=0.0, duration=0.1)], Initial(x=0.0, P1=P1, P2=PA))
+    r = run(system, [Step("hold", valve=0.0, duration=0.1)], Initial(x=0.0, P1=P1, P2=PA),
+            engine=engine)
     d = r.timeseries
     if moves:
         assert d.x.iloc[-1] > 1e-4
@@ -199,7 +216,8 @@ def test_polytropic_derivative_is_eq_2_term_by_term():
     y = np.zeros(S.NY)
     x, v, x_s = 0.02, 0.3, 1.6e-3
     P1, P2 = 3.0e5, 4.0e5
-    y[[S.I_X, S.I_V, S.I_XS, S.I_P1, S.I_T1, S.I_P2, S.I_T2]] = [x, v, x_s, P1, T0, P2, T0]
+    y[[S.I_X, S.I_V, S.I_XS]] = [x, v, x_s]
+    S.initial_state(y, k, P1, T0, P2, T0)
     d = np.zeros(S.ND)
     d[S.D_PMODE] = 2  # sliding
     d[S.D_PS] = 1.0
@@ -221,14 +239,15 @@ def test_polytropic_derivative_is_eq_2_term_by_term():
     a_in, a_out, a = 1.4, 1.0, 1.2
     dP1 = R * T0 / V1 * (a_in * m_in1) - a * P1 * A1 * v / V1
     dP2 = R * T0 / V2 * (-a_out * m_out2) + a * P2 * A2 * v / V2
-    assert dy[S.I_P1] == pytest.approx(dP1, rel=1e-12)
-    assert dy[S.I_P2] == pytest.approx(dP2, rel=1e-12)
+    # The state is m = P V / (R T_w), so P' = (R T_w m' - P V') / V.
+    assert (R * T0 * dy[S.I_M1] - P1 * A1 * v) / V1 == pytest.approx(dP1, rel=1e-12)
+    assert (R * T0 * dy[S.I_M2] + P2 * A2 * v) / V2 == pytest.approx(dP2, rel=1e-12)
 
 
 # --- the hybrid solver ---------------------------------------------------------------
 
-def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes():
-    r = pneusim.simulate()
+def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes(engine):
+    r = pneusim.simulate(options=opts(engine))
     d = r.timeseries
     assert d.x.min() >= -0.1 and d.x.max() <= 0.1
     assert d.V1.min() >= 5e-6 and d.V2.min() >= 5e-6
@@ -239,40 +258,41 @@ def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes
         s["extension_time_s"] + s["retraction_time_s"] + 1.0, rel=1e-9)
 
 
-def test_stroke_times_and_supply_air_converge_with_the_tolerance():
-    base = pneusim.simulate(options=pneusim.SolverOptions(rtol=1e-6)).summary
-    tight = pneusim.simulate(options=pneusim.SolverOptions(rtol=1e-7)).summary
+def test_stroke_times_and_supply_air_converge_with_the_tolerance(engine):
+    base = pneusim.simulate(options=opts(engine, rtol=1e-6)).summary
+    tight = pneusim.simulate(options=opts(engine, rtol=1e-7)).summary
     for key in ("supply_air_kg", "extension_time_s", "retraction_time_s"):
         assert tight[key] == pytest.approx(base[key], rel=5e-3)
 
 
-def test_a_failed_integration_names_the_time_and_the_state():
+def test_a_failed_integration_names_the_time_and_the_state(engine):
     with pytest.raises(pneusim.SimulationError, match=r"at t = .* s: .*state x="):
-        pneusim.simulate(options=pneusim.SolverOptions(max_steps=20))
+        pneusim.simulate(options=opts(engine, max_steps=20))
 
 
-def test_a_vanishing_wide_tube_tends_to_no_tube():
+def test_a_vanishing_wide_tube_tends_to_no_tube(engine):
     # A tube of 10 mm bore (78.5 mm^2, far above the valve's 11.7 mm^2 effective area):
     # as L_t -> 0 the stroke tends to that of a valve mounted on the cylinder, the gap
     # shrinking in proportion to L_t (the tube's volume and delay).
     task = Scenario("ext", (Step("extend", "extend", valve=1.0,
                                  until="x >= extended - 0.0005"),))
-    t0 = pneusim.simulate(no_tube(), task).summary["extension_time_s"]
+    t0 = pneusim.simulate(no_tube(), task, opts(engine)).summary["extension_time_s"]
     gaps = []
     for L_t in (0.04, 0.02):
         system = REF.with_overrides({"tube.L_t": L_t, "tube.D_t": 0.01})
-        gaps.append(pneusim.simulate(system, task).summary["extension_time_s"] / t0 - 1)
+        summary = pneusim.simulate(system, task, opts(engine)).summary
+        gaps.append(summary["extension_time_s"] / t0 - 1)
     assert 0 < gaps[1] < 0.01
     assert gaps[1] / gaps[0] == pytest.approx(0.5, abs=0.1)
 
 
-def test_bridge_equalisation_converges_as_the_laminar_region_shrinks():
+def test_bridge_equalisation_converges_as_the_laminar_region_shrinks(engine):
     # The linear region above b_lam regularises the subsonic flow's infinite slope at equal
     # pressures; the equalising pressures must converge as it shrinks (b_lam -> 1).
     def trace(b_lam):
         system = no_tube(**{"valve.b_lam": b_lam})
         r = run(system, [Step("bridge", valve=0.0, bridge=True, duration=0.3)],
-                Initial(x=0.03, P1=PA, P2=PS), locked=True, dt_out=1e-4)
+                Initial(x=0.03, P1=PA, P2=PS), locked=True, dt_out=1e-4, engine=engine)
         return r.timeseries.P1.to_numpy()
 
     p90, p99, p999, p9999 = (trace(b) for b in (0.9, 0.99, 0.999, 0.9999))

@@ -39,8 +39,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "P2": ("Pa", "chamber 2 (rod side) pressure, absolute"),
     "T1": ("K", "chamber 1 gas temperature"),
     "T2": ("K", "chamber 2 gas temperature"),
-    "m1": ("kg", "air in chamber 1, P1 V1 / (R T1)"),
-    "m2": ("kg", "air in chamber 2, P2 V2 / (R T2)"),
+    "m1": ("kg", "air in chamber 1 (P1 V1 / (R T1))"),
+    "m2": ("kg", "air in chamber 2 (P2 V2 / (R T2))"),
     "V1": ("m^3", "chamber 1 volume"),
     "V2": ("m^3", "chamber 2 volume"),
     "p_v1": ("Pa", "pressure at the valve end of tube 1"),
@@ -111,11 +111,8 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     O = np.array(run.rows_o)
     Dd = np.array(run.rows_d)
     ts = np.array(run.rows_t)
-    T1 = Y[:, sysm.I_T1]
-    T2 = Y[:, sysm.I_T2]
     V1 = O[:, sysm.O_V1]
     V2 = O[:, sysm.O_V2]
-    y0 = run.y0
     m_line = Y[:, sysm.I_MSUP1] - Y[:, sysm.I_MEX1], Y[:, sysm.I_MSUP2] - Y[:, sysm.I_MEX2]
     df = pd.DataFrame({
         "t": ts,
@@ -123,12 +120,12 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
         "v": Y[:, sysm.I_V],
         "x_s": Y[:, sysm.I_XS],
         "v_s": Y[:, sysm.I_VS],
-        "P1": Y[:, sysm.I_P1],
-        "P2": Y[:, sysm.I_P2],
-        "T1": T1,
-        "T2": T2,
-        "m1": Y[:, sysm.I_P1] * V1 / (k.R * T1),
-        "m2": Y[:, sysm.I_P2] * V2 / (k.R * T2),
+        "P1": O[:, sysm.O_P1],
+        "P2": O[:, sysm.O_P2],
+        "T1": O[:, sysm.O_T1],
+        "T2": O[:, sysm.O_T2],
+        "m1": Y[:, sysm.I_M1],
+        "m2": Y[:, sysm.I_M2],
         "V1": V1,
         "V2": V2,
         "p_v1": O[:, sysm.O_PV1],
@@ -146,8 +143,8 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
         "m_sup": Y[:, sysm.I_MSUP1] + Y[:, sysm.I_MSUP2],
         "m_ex": Y[:, sysm.I_MEX1] + Y[:, sysm.I_MEX2],
         "m_br": Y[:, sysm.I_MBR],
-        "m_t1": sysm.tube_content(k, y0[sysm.I_P1]) + m_line[0] - Y[:, sysm.I_MIN1],
-        "m_t2": sysm.tube_content(k, y0[sysm.I_P2]) + m_line[1] - Y[:, sysm.I_MIN2],
+        "m_t1": sysm.tube_content(k, O[0, sysm.O_P1]) + m_line[0] - Y[:, sysm.I_MIN1],
+        "m_t2": sysm.tube_content(k, O[0, sysm.O_P2]) + m_line[1] - Y[:, sysm.I_MIN2],
         "F_f": O[:, sysm.O_FF],
         "step": np.array(run.rows_step, dtype=int),
     })

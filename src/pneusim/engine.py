@@ -40,10 +40,10 @@ from .system import (
     D_BSTART,
     D_TCMD,
     D_U,
-    I_P1,
-    I_P2,
-    I_T1,
-    I_T2,
+    I_M1,
+    I_M2,
+    I_U1,
+    I_U2,
     ND,
     NO,
     NY,
@@ -156,19 +156,20 @@ def _hermite(s, h, y0, f0, y1, f1, out):
 def _events(y, k, d, sig, sign, thr, g):
     sysm.body_events(y, k, d, g)
     if sig >= 0:
-        g[N_EV - 1] = sign * (sysm.signal_value(sig, y, d) - thr)
+        g[N_EV - 1] = sign * (sysm.signal_value(sig, y, d, k) - thr)
     else:
         g[N_EV - 1] = friction.INACTIVE
 
 
 @njit(cache=True)
 def _check(y):
+    """Status of a state: finite, with air (so pressure) and energy (so temperature) left."""
     for i in range(y.size):
         if not math.isfinite(y[i]):
             return E_NONFINITE
-    if y[I_P1] <= 0.0 or y[I_P2] <= 0.0:
+    if y[I_M1] <= 0.0 or y[I_M2] <= 0.0:
         return E_PRESSURE
-    if y[I_T1] <= 0.0 or y[I_T2] <= 0.0:
+    if y[I_U1] <= 0.0 or y[I_U2] <= 0.0:
         return E_TEMPERATURE
     return OK
 
@@ -314,7 +315,7 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
         skip = False
         if sig >= 0:
             t_end = t + st_timeout[si]
-            if st_level[si] and sign * (sysm.signal_value(sig, y, d) - thr) >= 0.0:
+            if st_level[si] and sign * (sysm.signal_value(sig, y, d, k) - thr) >= 0.0:
                 ended = ENDED_CONDITION
                 skip = True
         else:
@@ -574,7 +575,7 @@ class CompiledRun:
             if s.until is not None:
                 st_sig[i], st_sign[i], st_thr[i] = compile_condition(s.until, system)
                 st_level[i] = s.until.op in (">=", "<=")
-        w0 = sysm.initial_waves(k, ref.y0[I_P1], ref.y0[I_P2]) if k.has_tube else np.zeros(1)
+        w0 = ref.hist.w[0].copy() if k.has_tube else np.zeros(1)
         scale = state_scales(k)
         _announce_compile()
         res = run_compiled(k, ref.y0.copy(), ref.d.copy(), w0, st_valve, st_bridge,

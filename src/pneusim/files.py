@@ -46,9 +46,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .analysis import COLUMNS, Result
-from .params import COMPONENTS, Ambient, ParameterError, System, split_key
+from .params import COMPONENTS, Ambient, ParameterError, System, range_text, split_key
 from .scenario import BUILTIN, Condition, Initial, Scenario, ScenarioError, Step
-from .solver import METHODS, SolverOptions
+from .solver import SolverOptions
 
 
 class InputError(ValueError):
@@ -118,11 +118,8 @@ UNITS: dict[str, Unit] = {
 """Units accepted in input values: name -> :class:`Unit`. ``barg`` is gauge pressure."""
 
 SOLVER_OPTIONS: dict[str, tuple[str, str, str]] = {
-    "method": ("-", "one of " + ", ".join(repr(m) for m in METHODS), "integration method"),
-    "rtol": ("-", "> 0 and < 0.1", "relative tolerance (atol = rtol x typical state size)"),
-    "max_step": ("s", "> 0", "largest integration step"),
-    "dt_out": ("s", "> 0", "spacing of the output time grid"),
-    "max_steps": ("-", "integer >= 1", "most integration steps before a run is abandoned"),
+    f.name: (f.metadata["unit"], range_text(f.metadata), f.metadata["doc"])
+    for f in dataclasses.fields(SolverOptions)
 }
 """The ``solver.*`` keys: name -> (unit, valid range, description)."""
 
@@ -154,7 +151,8 @@ def _spec(key: str) -> _Spec:
                 + ", ".join(SOLVER_OPTIONS)
             )
         unit = SOLVER_OPTIONS[name][0]
-        return _Spec(unit, METHODS if name == "method" else None, name == "max_steps")
+        meta = {f.name: f.metadata for f in dataclasses.fields(SolverOptions)}[name]
+        return _Spec(unit, meta["choices"], meta["integer"])
     part, name = split_key(key)
     meta = {f.name: f.metadata for f in dataclasses.fields(COMPONENTS[part])}[name]
     return _Spec(meta["unit"], meta.get("choices"), bool(meta.get("integer")))

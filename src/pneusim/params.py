@@ -72,7 +72,7 @@ def range_text(meta: dict[str, Any]) -> str:
     return text or "any finite value"
 
 
-class _Component:
+class Component:
     """Mixin: field-by-field validation from the metadata, then cross-field rules."""
 
     part: str = ""
@@ -124,7 +124,7 @@ class _Component:
 
 
 @dataclass(frozen=True)
-class Gas(_Component):
+class Gas(Component):
     """The working gas (dry air by default), an ideal gas of constant heat capacities."""
 
     part = "gas"
@@ -145,7 +145,7 @@ class Gas(_Component):
 
 
 @dataclass(frozen=True)
-class Ambient(_Component):
+class Ambient(Component):
     """The surroundings: exhaust pressure and temperature."""
 
     part = "ambient"
@@ -154,7 +154,7 @@ class Ambient(_Component):
 
 
 @dataclass(frozen=True)
-class Supply(_Component):
+class Supply(Component):
     """The compressed-air supply at the valve's pressure port."""
 
     part = "supply"
@@ -163,7 +163,7 @@ class Supply(_Component):
 
 
 @dataclass(frozen=True)
-class Cylinder(_Component):
+class Cylinder(Component):
     """Double-acting cylinder: geometry and moving mass (eq. 1)."""
 
     part = "cylinder"
@@ -195,7 +195,7 @@ class Cylinder(_Component):
 
 
 @dataclass(frozen=True)
-class Load(_Component):
+class Load(Component):
     """External load moved by the rod: a mass and a constant force opposing extension."""
 
     part = "load"
@@ -204,7 +204,7 @@ class Load(_Component):
 
 
 @dataclass(frozen=True)
-class Friction(_Component):
+class Friction(Component):
     """Stick-slip (Karnopp) friction of the piston and viscous damping (eq. 1, Fig. 3)."""
 
     part = "friction"
@@ -219,7 +219,7 @@ class Friction(_Component):
 
 
 @dataclass(frozen=True)
-class Chambers(_Component):
+class Chambers(Component):
     """Chamber charging and discharging model (eq. 2 and the thermal model)."""
 
     part = "chamber"
@@ -234,7 +234,7 @@ class Chambers(_Component):
 
 
 @dataclass(frozen=True)
-class Valve(_Component):
+class Valve(Component):
     """Proportional 5/3 valve: spool dynamics (eq. 7) and metering edges (eq. 8-11)."""
 
     part = "valve"
@@ -255,7 +255,7 @@ class Valve(_Component):
 
 
 @dataclass(frozen=True)
-class Tube(_Component):
+class Tube(Component):
     """The two equal tubes between the valve and the chambers (eq. 3-6)."""
 
     part = "tube"
@@ -275,7 +275,7 @@ class Tube(_Component):
 
 
 @dataclass(frozen=True)
-class Bridge(_Component):
+class Bridge(Component):
     """Normally closed 2/2 on/off valve between the two chambers."""
 
     part = "bridge"

@@ -29,7 +29,7 @@ from scipy import integrate, optimize
 
 from . import bridging_valve, friction
 from . import system as sysm
-from .params import ParameterError, System
+from .params import System, Component, param
 from .scenario import Condition, Scenario, Step
 from .system import (
     D_BCMD,
@@ -39,10 +39,10 @@ from .system import (
     D_SMODE,
     D_TCMD,
     D_U,
-    I_P1,
-    I_P2,
-    I_T1,
-    I_T2,
+    I_M1,
+    I_M2,
+    I_U1,
+    I_U2,
     I_V,
     I_VS,
     I_X,
@@ -67,43 +67,31 @@ class SimulationError(RuntimeError):
         self.reason = reason
         text = f"simulation failed at t = {t:.6g} s: {reason}"
         if y is not None:
-            names = ("x", "v", "x_s", "v_s", "P1", "T1", "P2", "T2")
+            names = ("x", "v", "x_s", "v_s", "m1", "U1", "m2", "U2")
             text += "; state " + ", ".join(f"{n}={y[i]:.6g}" for i, n in enumerate(names))
         super().__init__(text)
 
 
 @dataclass(frozen=True)
-class SolverOptions:
-    """How to integrate: method, tolerances, step limits and the output grid."""
+class SolverOptions(Component):
+    """How to integrate: engine, method, tolerances, step limits and the output grid.
 
-    engine: str = "scipy"
-    method: str = "Radau"
-    rtol: float = 1e-6
-    max_step: float = 1e-3
-    dt_out: float = 1e-3
-    max_steps: int = 2_000_000
+    Validated like the parameters (``solver.NAME`` in files and on the command line).
+    """
 
-    def __post_init__(self) -> None:
-        if self.engine not in ENGINES:
-            raise ParameterError(
-                f"solver.engine = {self.engine!r}: must be one of {', '.join(ENGINES)}"
-            )
-        if self.method not in METHODS:
-            raise ParameterError(
-                f"solver.method = {self.method!r}: must be one of {', '.join(METHODS)}"
-            )
-        for name in ("rtol", "max_step", "dt_out"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"solver.{name} = {value!r}: must be a number")
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"solver.{name} = {value!r}: must be > 0 and finite")
-            object.__setattr__(self, name, float(value))
-        if not self.rtol < 0.1:
-            raise ParameterError(f"solver.rtol = {self.rtol:g}: must be < 0.1")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) \
-                or self.max_steps < 1:
-            raise ParameterError(f"solver.max_steps = {self.max_steps!r}: must be an integer >= 1")
+    part = "solver"
+
+    engine: str = param("scipy", "-", "integration engine: scipy's integrators or the "
+                        "compiled one", choices=ENGINES)
+    method: str = param("Radau", "-", "scipy integration method (engine scipy)",
+                        choices=METHODS)
+    rtol: float = param(1e-6, "-", "relative tolerance (atol = rtol x typical state size)",
+                        gt=0, lt=0.1)
+    max_step: float = param(1e-3, "s", "largest integration step (also at most one tube "
+                            "segment's delay)", gt=0)
+    dt_out: float = param(1e-3, "s", "spacing of the output time grid", gt=0)
+    max_steps: int = param(2_000_000, "-", "most integration steps before a run is abandoned",
+                           ge=1, integer=True)
 
 
 def state_scales(k: Constants) -> np.ndarray:
@@ -114,8 +102,8 @@ def state_scales(k: Constants) -> np.ndarray:
     s[I_V] = 0.1
     s[I_XS] = k.x_s_max
     s[I_VS] = 0.1
-    s[I_P1] = s[I_P2] = k.Ps
-    s[I_T1] = s[I_T2] = k.T_w
+    s[I_M1] = s[I_M2] = m_ref
+    s[I_U1] = s[I_U2] = m_ref * k.R / (k.kappa - 1.0) * k.T_w
     s[8:15] = m_ref
     s[15:17] = m_ref * k.R * k.T_w
     return s
@@ -153,10 +141,7 @@ class _Run:
         y[I_X] = init["x"]
         y[I_V] = 0.0 if scenario.locked else init["v"]
         y[I_XS] = init["x_s"]
-        y[I_P1] = init["P1"]
-        y[I_P2] = init["P2"]
-        y[I_T1] = init["T1"] if k.model == 0 else k.T_w
-        y[I_T2] = init["T2"] if k.model == 0 else k.T_w
+        sysm.initial_state(y, k, init["P1"], init["T1"], init["P2"], init["T2"])
         self.y0 = y.copy()
         self.y = y
         d = np.zeros(ND)
@@ -171,7 +156,7 @@ class _Run:
         d[D_SMODE] = friction.HELD
         self.d = d
         self.t = 0.0
-        self.hist = WaveHistory(0.0, sysm.initial_waves(k, y[I_P1], y[I_P2])) \
+        self.hist = WaveHistory(0.0, sysm.initial_waves(k, init["P1"], init["P2"])) \
             if k.has_tube else None
         self.max_step = options.max_step
         if k.has_tube:
@@ -241,7 +226,7 @@ class _Run:
         if self.cond is None:
             return friction.INACTIVE
         signal, sign, threshold = self.cond
-        return sign * (signal_value(signal, y, self.d) - threshold)
+        return sign * (signal_value(signal, y, self.d, self.k) - threshold)
 
     # --- recording ---------------------------------------------------------------------
     def record(self, t: float, y: np.ndarray) -> None:
@@ -263,9 +248,9 @@ class _Run:
     def check(self, t: float, y: np.ndarray) -> None:
         if not np.all(np.isfinite(y)):
             raise SimulationError("the state is not finite", t, y)
-        if y[I_P1] <= 0 or y[I_P2] <= 0:
+        if y[I_M1] <= 0 or y[I_M2] <= 0:
             raise SimulationError("a chamber pressure fell to zero or below", t, y)
-        if y[I_T1] <= 0 or y[I_T2] <= 0:
+        if y[I_U1] <= 0 or y[I_U2] <= 0:
             raise SimulationError("a chamber temperature fell to zero or below", t, y)
 
     # --- discrete transitions ----------------------------------------------------------

@@ -12,10 +12,10 @@ idx   name       meaning                                                 unit
 1     v          piston velocity                                         m/s
 2     x_s        spool position (+ connects supply to chamber 1)         m
 3     v_s        spool velocity                                          m/s
-4     P1         chamber 1 (cap side) pressure, absolute                 Pa
-5     T1         chamber 1 gas temperature                               K
-6     P2         chamber 2 (rod side) pressure, absolute                 Pa
-7     T2         chamber 2 gas temperature                               K
+4     m1         air in chamber 1 (cap side)                             kg
+5     U1         internal energy of chamber 1's air, m1 c_v T1           J
+6     m2         air in chamber 2 (rod side)                             kg
+7     U2         internal energy of chamber 2's air, m2 c_v T2           J
 8     m_sup1     air from the supply through chamber 1's supply edge    kg
 9     m_ex1      air to the exhaust through chamber 1's exhaust edge    kg
 10    m_sup2     air from the supply through chamber 2's supply edge    kg
@@ -27,8 +27,9 @@ idx   name       meaning                                                 unit
 16    Q2         heat from the wall into chamber 2's gas                 J
 ====  =========  ======================================================  ========
 
-Rows 8-16 are integrals of flows (quadratures): they feed nothing back, and make the air
-accounting exact to the integrator's accuracy.
+Rows 8-16 are integrals of flows (quadratures): they feed nothing back. Chamber masses and
+energies are states, so the air accounting balances by construction (to rounding) on any
+integrator. Pressures and temperatures follow from them (:func:`chamber_states`).
 
 Discrete state ``d`` (floats), index constants ``D_*``: piston mode and breakaway
 direction, spool mode and direction (:mod:`pneusim.friction`), the valve command ``u``, and
@@ -47,10 +48,10 @@ from ._jit import jitable
 from .orifice import flow_constants, signed_flow
 from .params import System
 
-I_X, I_V, I_XS, I_VS, I_P1, I_T1, I_P2, I_T2 = range(8)
+I_X, I_V, I_XS, I_VS, I_M1, I_U1, I_M2, I_U2 = range(8)
 I_MSUP1, I_MEX1, I_MSUP2, I_MEX2, I_MIN1, I_MIN2, I_MBR, I_Q1, I_Q2 = range(8, 17)
 NY = 17
-STATE_NAMES = ("x", "v", "x_s", "v_s", "P1", "T1", "P2", "T2", "m_sup1", "m_ex1", "m_sup2",
+STATE_NAMES = ("x", "v", "x_s", "v_s", "m1", "U1", "m2", "U2", "m_sup1", "m_ex1", "m_sup2",
                "m_ex2", "m_in1", "m_in2", "m_br", "Q1", "Q2")
 
 D_PMODE, D_PS, D_SMODE, D_SS, D_U, D_BCMD, D_BSTART, D_TCMD = range(8)
@@ -58,10 +59,10 @@ ND = 8
 
 # Algebraic outputs of evaluate(), index constants O_*.
 (O_PV1, O_PV2, O_QSUP1, O_QEX1, O_QSUP2, O_QEX2, O_QIN1, O_QIN2, O_QBR, O_B, O_FF,
- O_FNET, O_V1, O_V2) = range(14)
-NO = 14
+ O_FNET, O_V1, O_V2, O_P1, O_T1, O_P2, O_T2) = range(18)
+NO = 18
 OUTPUT_NAMES = ("p_v1", "p_v2", "mdot_sup1", "mdot_ex1", "mdot_sup2", "mdot_ex2", "mdot_in1",
-                "mdot_in2", "mdot_br", "b", "F_f", "F_net", "V1", "V2")
+                "mdot_in2", "mdot_br", "b", "F_f", "F_net", "V1", "V2", "P1", "T1", "P2", "T2")
 
 
 class Constants(NamedTuple):
@@ -175,6 +176,42 @@ def bridge_opening(t: float, d: np.ndarray, k: Constants) -> float:
 
 
 @jitable
+def chamber_states(y: np.ndarray, k: Constants) -> tuple[float, float, float, float, float,
+                                                        float]:
+    """``(P1, T1, P2, T2, V1, V2)`` from the state (masses, energies, piston position)."""
+    V1, V2 = cylinder.volumes(y[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
+    P1, T1 = chambers.state_of(k.model, y[I_M1], y[I_U1], V1, k.R, k.kappa, k.T_w)
+    P2, T2 = chambers.state_of(k.model, y[I_M2], y[I_U2], V2, k.R, k.kappa, k.T_w)
+    return P1, T1, P2, T2, V1, V2
+
+
+@jitable
+def initial_state(y: np.ndarray, k: Constants, P1: float, T1: float, P2: float,
+                  T2: float) -> None:
+    """Set the chamber states of ``y`` from pressures and temperatures.
+
+    The piston position must already be set; the isothermal and polytropic models take
+    ``T = T_w``.
+    """
+    if k.model != chambers.THERMAL:
+        T1 = k.T_w
+        T2 = k.T_w
+    V1, V2 = cylinder.volumes(y[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
+    c_v = k.R / (k.kappa - 1.0)
+    y[I_M1] = P1 * V1 / (k.R * T1)
+    y[I_U1] = y[I_M1] * c_v * T1
+    y[I_M2] = P2 * V2 / (k.R * T2)
+    y[I_U2] = y[I_M2] * c_v * T2
+
+
+@jitable
+def net_piston_force(y: np.ndarray, v: float, k: Constants) -> float:
+    """Every force on the piston but Coulomb friction at state ``y`` and velocity ``v``, N."""
+    P1, _, P2, _, _, _ = chamber_states(y, k)
+    return cylinder.net_force(P1, P2, v, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
+
+
+@jitable
 def _line_exit_temperature(T_in: float, q: float, k: Constants) -> float:
     """Temperature at which air that entered a tube at ``T_in`` leaves it, K."""
     return tubes.exit_temperature(T_in, k.T_w, q, k.L_t, k.D_t, k.mu, k.c_p, k.k_gas,
@@ -201,10 +238,7 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
     ``ht[:hn]``, ``hw[:hn]`` are the tubes' wave history (times, waves; unused without tubes).
     """
     x, v, x_s, v_s = y[I_X], y[I_V], y[I_XS], y[I_VS]
-    P1, T1, P2, T2 = y[I_P1], y[I_T1], y[I_P2], y[I_T2]
-    if k.model != chambers.THERMAL:
-        T1 = k.T_w
-        T2 = k.T_w
+    P1, T1, P2, T2, V1, V2 = chamber_states(y, k)
     A_s1, A_e1, A_s2, A_e2 = valve_areas(x_s, k)
 
     # Valve edges and tubes: flow delivered into each chamber and the temperature it brings.
@@ -275,7 +309,6 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
         m_out2 -= qbr
 
     # Chambers.
-    V1, V2 = cylinder.volumes(x, k.L, k.A1, k.A2, k.V01, k.V02)
     mode = int(d[D_PMODE])
     held = mode == friction.HELD or mode == friction.LOCKED
     vp = 0.0 if held else v
@@ -285,12 +318,12 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
         Qd2 = chambers.heat_flow(k.h, Aw2, k.T_w, T2)
     else:
         Qd1 = Qd2 = 0.0
-    dP1, dT1 = chambers.chamber_rates(k.model, P1, T1, V1, k.A1 * vp, m_in1, H_in1, m_out1,
-                                      Qd1, k.R, k.kappa, k.T_w, k.alpha_in, k.alpha_out,
-                                      k.alpha)
-    dP2, dT2 = chambers.chamber_rates(k.model, P2, T2, V2, -k.A2 * vp, m_in2, H_in2, m_out2,
-                                      Qd2, k.R, k.kappa, k.T_w, k.alpha_in, k.alpha_out,
-                                      k.alpha)
+    dm1, dU1 = chambers.mass_energy_rates(k.model, P1, T1, V1, k.A1 * vp, m_in1, H_in1,
+                                          m_out1, Qd1, k.R, k.kappa, k.T_w, k.alpha_in,
+                                          k.alpha_out, k.alpha)
+    dm2, dU2 = chambers.mass_energy_rates(k.model, P2, T2, V2, -k.A2 * vp, m_in2, H_in2,
+                                          m_out2, Qd2, k.R, k.kappa, k.T_w, k.alpha_in,
+                                          k.alpha_out, k.alpha)
 
     # Piston and load, eq. (1); spool, eq. (7).
     F_net = cylinder.net_force(P1, P2, vp, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
@@ -306,10 +339,10 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
     dy[I_V] = a
     dy[I_XS] = vs
     dy[I_VS] = a_s
-    dy[I_P1] = dP1
-    dy[I_T1] = dT1
-    dy[I_P2] = dP2
-    dy[I_T2] = dT2
+    dy[I_M1] = dm1
+    dy[I_U1] = dU1
+    dy[I_M2] = dm2
+    dy[I_U2] = dU2
     dy[I_MSUP1] = qs1
     dy[I_MEX1] = qe1
     dy[I_MSUP2] = qs2
@@ -334,6 +367,10 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
     out[O_FNET] = F_net
     out[O_V1] = V1
     out[O_V2] = V2
+    out[O_P1] = P1
+    out[O_T1] = T1
+    out[O_P2] = P2
+    out[O_T2] = T2
 
 
 @jitable
@@ -388,7 +425,7 @@ def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: np.ndarray) -> No
     mode = int(d[D_PMODE])
     held = mode == friction.HELD or mode == friction.LOCKED
     v = 0.0 if held else y[I_V]
-    F_net = cylinder.net_force(y[I_P1], y[I_P2], v, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
+    F_net = net_piston_force(y, v, k)
     friction.event_values_into(g[0:friction.N_EVENTS], mode, d[D_PS], y[I_X], v, F_net,
                                -0.5 * k.L, 0.5 * k.L, k.F_stick, k.dV)
     smode = int(d[D_SMODE])
@@ -403,7 +440,7 @@ SIGNAL_INDEX = {"x": 0, "v": 1, "speed": 2, "P1": 3, "P2": 4, "dP": 5, "x_s": 6}
 
 
 @jitable
-def signal_value(signal: int, y: np.ndarray, d: np.ndarray) -> float:
+def signal_value(signal: int, y: np.ndarray, d: np.ndarray, k: Constants) -> float:
     """Value of a condition signal (index into :data:`SIGNAL_INDEX`) in state ``y``."""
     held = int(d[D_PMODE]) == friction.HELD or int(d[D_PMODE]) == friction.LOCKED
     v = 0.0 if held else y[I_V]
@@ -413,20 +450,21 @@ def signal_value(signal: int, y: np.ndarray, d: np.ndarray) -> float:
         return v
     if signal == 2:
         return abs(v)
+    if signal == 6:
+        return y[I_XS]
+    P1, _, P2, _, _, _ = chamber_states(y, k)
     if signal == 3:
-        return y[I_P1]
+        return P1
     if signal == 4:
-        return y[I_P2]
-    if signal == 5:
-        return y[I_P1] - y[I_P2]
-    return y[I_XS]
+        return P2
+    return P1 - P2
 
 
 @jitable
 def settle_modes(y: np.ndarray, d: np.ndarray, k: Constants) -> None:
     """Let held bodies (piston, spool) break away at once where the forces say so."""
     if int(d[D_PMODE]) == friction.HELD:
-        F = cylinder.net_force(y[I_P1], y[I_P2], 0.0, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
+        F = net_piston_force(y, 0.0, k)
         mode, s = friction.settle(friction.HELD, d[D_PS], y[I_X], F, -0.5 * k.L, 0.5 * k.L,
                                   k.F_stick)
         d[D_PMODE] = mode
@@ -459,7 +497,7 @@ def apply_body_event(ie: int, y: np.ndarray, d: np.ndarray, k: Constants) -> Non
     if spool:
         F = control_valve.spool_force(y[ix], y[iv], d[D_U], k.k_s, k.c_s, k.K_f)
     else:
-        F = cylinder.net_force(y[I_P1], y[I_P2], y[iv], k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
+        F = net_piston_force(y, y[iv], k)
     new_mode, s, stop = friction.transition(mode, d[isg], ev, y[iv], F, F_stick)
     if stop:
         y[iv] = 0.0
