@@ -29,7 +29,7 @@ from scipy import integrate, optimize
 
 from . import bridging_valve, friction
 from . import system as sysm
-from .params import System, Component, param
+from .params import Component, System, param
 from .scenario import Condition, Scenario, Step
 from .system import (
     D_BCMD,
