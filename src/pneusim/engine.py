@@ -516,7 +516,9 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                                 rec_s, nrec, dy, out)
                         n_out += 1
                 if k.has_tube:
-                    sysm.evaluate(t1, y1, k, d, ht, hw, hn, dy, out)
+                    # out still holds the outputs at (t + h, y1), from the slope f1.
+                    if record:
+                        sysm.evaluate(t1, y1, k, d, ht, hw, hn, dy, out)
                     ht, hw, hn = _store_waves(t1, k, ht, hw, hn, out, w, tau_keep)
                 t = t1
                 for i in range(NY):

@@ -31,8 +31,14 @@ def flow_constants(kappa: float, R: float) -> tuple[float, float, float]:
 
 @jitable
 def subsonic_factor(r: float, kappa: float) -> float:
-    """The subsonic shape ``r^(1/kappa) sqrt(1 - r^((kappa-1)/kappa))`` of eq. (8), -."""
-    return r ** (1.0 / kappa) * math.sqrt(max(0.0, 1.0 - r ** ((kappa - 1.0) / kappa)))
+    """The subsonic shape ``r^(1/kappa) sqrt(1 - r^((kappa-1)/kappa))`` of eq. (8), -.
+
+    One power serves both terms: ``r^(1/kappa) = r / r^((kappa-1)/kappa)``.
+    """
+    if r <= 0.0:
+        return 0.0
+    a = r ** ((kappa - 1.0) / kappa)
+    return r / a * math.sqrt(max(0.0, 1.0 - a))
 
 
 @jitable

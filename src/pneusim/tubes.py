@@ -188,8 +188,9 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     line, ``q_sup`` from the supply through the supply edge (area ``A_sup``) and ``q_ex`` to
     the exhaust through the exhaust edge (``A_ex``), eq. (8) for each; ``T_line`` is the
     temperature of air leaving the line through the valve. ``f(p) = c_arr + Z_c q(p) - p``
-    falls strictly with ``p`` and changes sign on ``[c_arr / 2, max(Ps, c_arr)]``; the root
-    is found by the Illinois (modified regula falsi) method. When the line would deliver more
+    falls strictly with ``p``, so the root lies between ``c_arr`` and ``c_arr + f(c_arr)``
+    and within ``[c_arr / 2, max(Ps, c_arr)]``; it is found by the Illinois (modified regula
+    falsi) method in that bracket. When the line would deliver more
     than Mach 1 allows, the exhaust edge passes what the line delivers.
 
     Returns ``(p, q_sup, q_ex)`` in Pa, kg/s, kg/s.
@@ -197,12 +198,28 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     if A_sup <= 0.0 and A_ex <= 0.0:
         return c_arr, 0.0, 0.0
     cap = -c_arr / (2.0 * Zc)
-    a = 0.5 * c_arr
-    b = Ps if Ps > c_arr else c_arr
-    fa = _node_residual(a, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa,
+    # f(c_arr) = Z_c q(c_arr): the root lies between c_arr and c_arr + Z_c q(c_arr), since
+    # q falls with p; and within [c_arr / 2, max(Ps, c_arr)].
+    f0 = _node_residual(c_arr, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa,
                         C1, C2, p_cr, b_lam)
-    fb = _node_residual(b, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa,
-                        C1, C2, p_cr, b_lam)
+    if f0 == 0.0:
+        a = b = c_arr
+        fa = fb = 0.0
+    elif f0 > 0.0:
+        a, fa = c_arr, f0
+        b = c_arr + f0
+        hi = Ps if Ps > c_arr else c_arr
+        if b > hi:
+            b = hi
+        fb = _node_residual(b, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
+                            kappa, C1, C2, p_cr, b_lam)
+    else:
+        b, fb = c_arr, f0
+        a = c_arr + f0
+        if a < 0.5 * c_arr:
+            a = 0.5 * c_arr
+        fa = _node_residual(a, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
+                            kappa, C1, C2, p_cr, b_lam)
     if fa <= 0.0:
         p = a
     elif fb >= 0.0:
