@@ -25,7 +25,9 @@ wrapper as :class:`~pneusim.solver.SimulationError`.
 from __future__ import annotations
 
 import math
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -236,7 +238,7 @@ def _record(t, y, k, d, ht, hw, hn, step, rec_t, rec_y, rec_o, rec_d, rec_s, nre
     return rec_t, rec_y, rec_o, rec_d, rec_s, nrec + 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sign, st_thr,
                  st_level, st_timeout, rtol, atol, scale, max_step, dt_out, max_steps,
                  record):
@@ -587,7 +589,10 @@ class CompiledRun:
         (status, t, y, t0s, t1s, ends, y0s, y1s, nrec, rec_t, rec_y, rec_o, rec_d, rec_s,
          self.n_steps, self.n_events) = res
         if status != OK:
-            raise SimulationError(REASONS[int(status)], float(t), y)
+            reason = REASONS[int(status)]
+            if status == E_MAXSTEPS:
+                reason = f"more than {options.max_steps} integration steps"
+            raise SimulationError(reason, float(t), y)
         self.t = float(t)
         self.y = np.array(y)
         self.steps = [StepRecord(i, s.name, s.phase, float(t0s[i]), float(t1s[i]),
@@ -603,11 +608,19 @@ class CompiledRun:
 _COMPILED_ONCE = False
 
 
-def _announce_compile() -> None:
-    """Say on stderr that the first call compiles (from the cache when one exists)."""
-    global _COMPILED_ONCE
-    if not _COMPILED_ONCE and not getattr(run_compiled, "signatures", True):
-        print("pneusim: preparing the compiled engine (the first run compiles it; later "
-              "runs load it from the cache) ...", file=sys.stderr, flush=True)
-    _COMPILED_ONCE = True
+def _cached() -> bool:
+    """Whether numba's cache holds a compiled ``run_compiled`` for this installation."""
+    here = Path(__file__).resolve().parent
+    places = [here / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(any(p.rglob("engine.run_compiled-*.nbi")) for p in places if p.is_dir())
 
+
+def _announce_compile() -> None:
+    """Say on stderr, once, that the engine is being compiled when no cache exists yet."""
+    global _COMPILED_ONCE
+    if not _COMPILED_ONCE and not getattr(run_compiled, "signatures", True) and not _cached():
+        print("pneusim: compiling the simulation engine (once; later runs load it from the "
+              "cache) ...", file=sys.stderr, flush=True)
+    _COMPILED_ONCE = True

@@ -81,13 +81,13 @@ class SolverOptions(Component):
 
     part = "solver"
 
-    engine: str = param("scipy", "-", "integration engine: scipy's integrators or the "
-                        "compiled one", choices=ENGINES)
+    engine: str = param("compiled", "-", "integration engine: the compiled one, or scipy's "
+                        "integrators (the readable reference)", choices=ENGINES)
     method: str = param("Radau", "-", "scipy integration method (engine scipy)",
                         choices=METHODS)
     rtol: float = param(1e-6, "-", "relative tolerance (atol = rtol x typical state size)",
                         gt=0, lt=0.1)
-    max_step: float = param(1e-3, "s", "largest integration step (also at most one tube "
+    max_step: float = param(1e-2, "s", "largest integration step (also at most one tube "
                             "segment's delay)", gt=0)
     dt_out: float = param(1e-3, "s", "spacing of the output time grid", gt=0)
     max_steps: int = param(2_000_000, "-", "most integration steps before a run is abandoned",

@@ -227,12 +227,14 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     else:
         side = 0
         p = a
+        p_last = b
         for _ in range(200):
             p = (a * fb - b * fa) / (fb - fa)
             fp = _node_residual(p, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
                                 kappa, C1, C2, p_cr, b_lam)
-            if fp == 0.0 or abs(b - a) <= 1e-13 * b:
+            if fp == 0.0 or abs(b - a) <= 1e-13 * b or abs(p - p_last) <= 1e-13 * p:
                 break
+            p_last = p
             if fp > 0.0:
                 a, fa = p, fp
                 if side == 1:
