@@ -242,7 +242,12 @@ def _record(t, y, k, d, ht, hw, hn, step, rec_t, rec_y, rec_o, rec_d, rec_s, nre
 def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sign, st_thr,
                  st_level, st_timeout, rtol, atol, scale, max_step, dt_out, max_steps,
                  record):
-    """Integrate a scenario; returns status, error time and state, steps, records, counts."""
+    """Integrate a scenario.
+
+    Returns the status, the time and state (of the end, or of a failure), the steps' start
+    and end times, how each ended and the states there, the recorded rows, the numbers of
+    steps and events, and the size the delay history grew to.
+    """
     nst = st_valve.size
     y = y0.copy()
     d = d0.copy()
@@ -343,7 +348,7 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                     h = t_bound - t
                 if h <= 1e-14 * max(1.0, abs(t)):
                     return (E_STEPSIZE, t, y, step_t0, step_t1, step_end, step_y0, step_y1,
-                            nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events)
+                            nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
                 if h != h_matrix:
                     _newton_matrix(J, h, Minv, C)
                     h_matrix = h
@@ -426,12 +431,12 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                 status = _check(y1)
                 if status != OK:
                     return (status, t + h, y1, step_t0, step_t1, step_end, step_y0, step_y1,
-                            nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events)
+                            nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
                 n_steps += 1
                 if n_steps > max_steps:
                     return (E_MAXSTEPS, t + h, y1, step_t0, step_t1, step_end, step_y0,
                             step_y1, nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps,
-                            n_events)
+                            n_events, ht.size)
                 t1 = t + h
                 if t_bound - t1 < 1e-12 * max(1.0, abs(t_bound)):
                     t1 = t_bound
@@ -474,7 +479,7 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                     status = _check(ye)
                     if status != OK:
                         return (status, te, ye, step_t0, step_t1, step_end, step_y0, step_y1,
-                                nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events)
+                                nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
                     if record:
                         while n_out * dt_out <= te:
                             tg_out = n_out * dt_out
@@ -495,7 +500,7 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                     if same_time > 50:
                         return (E_CHATTER, te, ye, step_t0, step_t1, step_end, step_y0,
                                 step_y1, nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps,
-                                n_events)
+                                n_events, ht.size)
                     n_events += 1
                     t = te
                     for i in range(NY):
@@ -547,7 +552,7 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
             rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
                 t, y, k, d, ht, hw, hn, si, rec_t, rec_y, rec_o, rec_d, rec_s, nrec, dy, out)
     return (OK, t, y, step_t0, step_t1, step_end, step_y0, step_y1, nrec, rec_t, rec_y,
-            rec_o, rec_d, rec_s, n_steps, n_events)
+            rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
 
 
 _ENDED = {ENDED_DURATION: "duration", ENDED_CONDITION: "condition", ENDED_TIMEOUT: "timeout"}
@@ -587,7 +592,7 @@ class CompiledRun:
                            options.rtol, options.rtol * scale, scale, ref.max_step,
                            options.dt_out, options.max_steps, record)
         (status, t, y, t0s, t1s, ends, y0s, y1s, nrec, rec_t, rec_y, rec_o, rec_d, rec_s,
-         self.n_steps, self.n_events) = res
+         self.n_steps, self.n_events, self.history_rows) = res
         if status != OK:
             reason = REASONS[int(status)]
             if status == E_MAXSTEPS:

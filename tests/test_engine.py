@@ -1,0 +1,74 @@
+"""The compiled engine against the reference path, and batches of variants."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import pneusim
+from pneusim.batch import run_batch
+from pneusim.scenario import Initial, Scenario, Step
+
+KEYS = ("extension_time_s", "retraction_time_s", "supply_air_kg")
+
+
+@pytest.mark.parametrize("bridging", [False, True])
+def test_compiled_engine_matches_the_reference_path_within_half_a_percent(bridging):
+    task = pneusim.reference_task(bridging)
+    ref = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(engine="scipy"))
+    fast = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(engine="compiled"))
+    for key in KEYS:
+        assert fast.summary[key] == pytest.approx(ref.summary[key], rel=5e-3), key
+    # and the same time series columns on the same grid
+    assert list(fast.timeseries.columns) == list(ref.timeseries.columns)
+    both = ref.timeseries.merge(fast.timeseries, on="t", suffixes=("_r", "_c"))
+    assert len(both) > 1000
+    assert np.abs(both.x_r - both.x_c).max() < 2e-3  # m, over a 0.2 m stroke
+
+
+def test_batch_returns_one_row_per_variant_in_the_given_order():
+    loads = [0.5, 2.0, 8.0]
+    res = run_batch(pd.DataFrame({"load.M_L": loads}))
+    table = res.summary
+    assert list(table["load.M_L"]) == loads
+    assert (table.status == "ok").all()
+    # a heavier load extends more slowly
+    assert table.extension_time_s.is_monotonic_increasing
+    assert res.series is None
+    single = pneusim.simulate(pneusim.System().with_overrides({"load.M_L": 8.0}))
+    assert table.supply_air_kg.iloc[2] == pytest.approx(single.summary["supply_air_kg"],
+                                                       rel=1e-9)
+
+
+def test_batch_keeps_decimated_series_on_request():
+    res = run_batch([{"supply.Ps": 6e5}, {"supply.Ps": 8e5}], series=True, series_dt=0.01)
+    assert len(res.series) == 2
+    ts = res.series[0]
+    grid = ts.t[ts.t < 1.0].diff().dropna()
+    assert grid.max() <= 0.01 + 1e-12
+    assert len(ts) < 200  # 1.3 s at 10 ms, plus step boundaries
+
+
+def test_batch_validates_every_variant_before_running():
+    with pytest.raises(pneusim.ParameterError, match="cylinder.D"):
+        run_batch([{"load.M_L": 1.0}, {"cylinder.D": -1.0}])
+
+
+def test_a_failing_variant_is_reported_and_the_batch_goes_on():
+    task = Scenario("t", (Step("fill", valve=1.0, duration=0.05),), Initial(), locked=True)
+    res = run_batch([{}, {}], scenario=task,
+                    options=pneusim.SolverOptions(max_steps=5))
+    assert all(s.startswith("failed: ") and "integration steps" in s for s in res.summary.status)
+
+
+def test_a_long_dwell_keeps_the_delay_history_bounded():
+    # 20 s of dwell at about 1.7 ms per step is ~12,000 steps; the history keeps only what
+    # the delay needs (a few steps), so it never grows past its first allocation.
+    from pneusim.engine import CompiledRun
+
+    task = Scenario("dwell", (Step("extend", "extend", valve=1.0,
+                                   until="x >= extended - 0.0005"),
+                              Step("dwell", "dwell", duration=20.0)))
+    run = CompiledRun(pneusim.System(), task, pneusim.SolverOptions(), record=False)
+    assert run.n_steps > 5000
+    assert run.history_rows == 1024
+    assert run.steps[0].t_end == pytest.approx(0.1426, rel=1e-2)
