@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import integrate, optimize
 
 from . import bridging_valve, friction
 from . import system as sysm
@@ -262,6 +261,8 @@ class _Run:
 
     # --- integration -------------------------------------------------------------------
     def make_solver(self, t: float, y: np.ndarray, t_bound: float):
+        from scipy import integrate  # only this engine needs scipy: import it late
+
         cls = getattr(integrate, self.opt.method)
         first = min(self.max_step, self.h_last, 0.5 * (t_bound - t))
         kw = {"rtol": self.opt.rtol, "atol": self.atol, "max_step": self.max_step,
@@ -336,6 +337,8 @@ class _Run:
 
     def locate(self, dense, hit: np.ndarray, t_a: float, t_b: float) -> tuple[float, int]:
         """Earliest zero crossing among the events ``hit`` in ``[t_a, t_b]``."""
+        from scipy import optimize
+
         best_t, best_i = t_b, int(hit[0])
         for i in hit:
             def g(t: float, i: int = int(i)) -> float:
