@@ -1,0 +1,131 @@
+"""Benchmark: the compiled engine against scipy's integrators, and batches of variants.
+
+Prints, in one run and side by side:
+
+1. the reference task (with and without bridging) on the compiled engine and on scipy's
+   Radau, BDF and LSODA driving the reference right-hand side, at the same tolerance: wall
+   time, steps, the error of each against a tight-tolerance run (stroke times, supply air),
+   and the speed ratio to the compiled engine;
+2. the real-time factor (simulated seconds per wall second) of one compiled run;
+3. batches of variants of the reference task (random load mass and supply pressure): wall
+   time, runs per second, peak memory, and the speed-up from one to two worker threads.
+
+    python benchmarks/bench.py            # full: 1,000 and 10,000 variants (a few minutes)
+    python benchmarks/bench.py --quick    # small sizes, to check that it runs
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import resource
+import time
+
+import numpy as np
+import pandas as pd
+
+import pneusim
+from pneusim.batch import run_batch
+
+KEYS = ("extension_time_s", "retraction_time_s", "supply_air_kg")
+
+
+def best_time(fn, repeat: int) -> tuple[float, object]:
+    """Best wall time of ``repeat`` calls (after one warm-up call) and the last result."""
+    out = fn()
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process so far, MB."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def engines(rtol: float, quick: bool) -> None:
+    print(f"\n1. Reference task, rtol = {rtol:g}: time, steps, error against a tight run")
+    for bridging in (False, True):
+        task = pneusim.reference_task(bridging)
+        tight = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(
+            engine="scipy", method="Radau", rtol=1e-10 if not quick else 1e-8,
+            max_step=2e-4)).summary
+        rows = []
+        runs = [("compiled", "TR-BDF2")] + [("scipy", m) for m in ("Radau", "BDF", "LSODA")]
+        for engine, method in runs:
+            opt = pneusim.SolverOptions(engine=engine, method=method if engine == "scipy"
+                                        else "Radau", rtol=rtol)
+            repeat = 5 if engine == "compiled" else (1 if quick else 2)
+            dt, res = best_time(lambda o=opt: pneusim.simulate(scenario=task, options=o),
+                                repeat)
+            err = max(abs(res.summary[k] / tight[k] - 1) for k in KEYS) * 100
+            rows.append({"engine": engine, "method": method, "time_ms": dt * 1e3,
+                         "steps": res.n_steps, "max_error_%": err})
+        table = pd.DataFrame(rows)
+        table["time / compiled"] = table.time_ms / table.time_ms.iloc[0]
+        print(f"\n   {task.name}")
+        print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        best_scipy = table.iloc[1:].time_ms.min()
+        print(f"   compiled engine: {best_scipy / table.time_ms.iloc[0]:.0f} x faster than the "
+              "best scipy method")
+
+
+def real_time_factor() -> None:
+    from pneusim.engine import CompiledRun
+
+    print("\n2. Real-time factor of one compiled run (no time series kept)")
+    for rtol in (1e-6, 1e-5, 1e-4):
+        opt = pneusim.SolverOptions(rtol=rtol)
+        dt, run = best_time(lambda o=opt: CompiledRun(pneusim.System(),
+                                                      pneusim.reference_task(False), o,
+                                                      record=False), 5)
+        print(f"   rtol {rtol:g}: {dt * 1e3:.1f} ms for {run.t:.3f} s simulated, "
+              f"{run.n_steps} steps, real-time factor {run.t / dt:.0f}")
+
+
+def batches(sizes: list[int], rtol: float) -> None:
+    print(f"\n3. Batches of variants of the reference task (rtol = {rtol:g}; load mass "
+          "0.5-5 kg, supply 5-8 bar)")
+    rng = np.random.default_rng(1)
+    opt = pneusim.SolverOptions(rtol=rtol)
+    run_batch([{}], options=opt)  # load the engine
+    rows = []
+    for n in sizes:
+        variants = pd.DataFrame({"load.M_L": rng.uniform(0.5, 5.0, n),
+                                 "supply.Ps": rng.uniform(5e5, 8e5, n)})
+        for workers in ((1, 2) if n == sizes[0] else (2,)):
+            rss0 = peak_rss_mb()
+            t0 = time.perf_counter()
+            res = run_batch(variants, options=opt, workers=workers)
+            dt = time.perf_counter() - t0
+            ok = int((res.summary.status == "ok").sum())
+            rows.append({"variants": n, "workers": workers, "wall_s": dt, "runs_per_s": n / dt,
+                         "ok": ok, "peak_rss_MB": peak_rss_mb(), "rss_growth_MB":
+                         peak_rss_mb() - rss0})
+    table = pd.DataFrame(rows)
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    first = table[table.variants == sizes[0]]
+    if len(first) == 2:
+        print(f"   speed-up from 1 to 2 workers: "
+              f"{first.wall_s.iloc[0] / first.wall_s.iloc[1]:.2f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes, to check it runs")
+    ap.add_argument("--rtol", type=float, default=1e-6, help="tolerance of the comparison")
+    ap.add_argument("--batch-rtol", type=float, default=1e-5, help="tolerance of the batches")
+    args = ap.parse_args()
+    print(f"pneusim {pneusim.__version__} on {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, Python {platform.python_version()}")
+    engines(args.rtol, args.quick)
+    real_time_factor()
+    batches([20, 50] if args.quick else [1000, 10000], args.batch_rtol)
+
+
+if __name__ == "__main__":
+    main()
