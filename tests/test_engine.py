@@ -72,3 +72,22 @@ def test_a_long_dwell_keeps_the_delay_history_bounded():
     assert run.n_steps > 5000
     assert run.history_rows == 1024
     assert run.steps[0].t_end == pytest.approx(0.1426, rel=1e-2)
+
+
+@pytest.mark.parametrize("engine", ["scipy", "compiled"])
+def test_the_same_input_gives_identical_results(engine):
+    opt = pneusim.SolverOptions(engine=engine)
+    a = pneusim.simulate(scenario=pneusim.reference_task(True), options=opt)
+    b = pneusim.simulate(scenario=pneusim.reference_task(True), options=opt)
+    pd.testing.assert_frame_equal(a.timeseries, b.timeseries, check_exact=True)
+    assert a.summary == b.summary
+
+
+def test_a_run_whose_series_would_grow_without_bound_is_refused_up_front():
+    hour = Scenario("hour", (Step("dwell", "dwell", duration=3600.0),))
+    with pytest.raises(pneusim.ParameterError, match="solver.dt_out"):
+        pneusim.simulate(scenario=hour)
+    # with a coarser grid the same hour fits (checked, not run: 36,000 rows at 0.1 s)
+    from pneusim.analysis import check_rows
+
+    check_rows(hour, pneusim.SolverOptions(dt_out=0.1))

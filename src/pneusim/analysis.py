@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import system as sysm
-from .params import System
+from .params import ParameterError, System
 from .scenario import Scenario
 from .solver import SimulationError, SolverOptions, StepRecord, integrate_scenario
 
@@ -100,6 +100,7 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     system = System() if system is None else system
     scenario = reference_task(False) if scenario is None else scenario
     options = SolverOptions() if options is None else options
+    check_rows(scenario, options)
     if options.engine == "compiled":
         from .engine import CompiledRun
 
@@ -151,6 +152,23 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     summary = summarise(system, scenario, run.steps, run.y0, run.y)
     return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),
                   run.n_steps, run.n_events)
+
+
+def longest_duration(scenario: Scenario) -> float:
+    """The longest a scenario can last: its durations plus its timeouts, s."""
+    return sum(s.duration if s.duration is not None else s.timeout for s in scenario.steps)
+
+
+def check_rows(scenario: Scenario, options: SolverOptions) -> None:
+    """Refuse up front a run whose time series could outgrow ``solver.max_rows``."""
+    rows = longest_duration(scenario) / options.dt_out + 2 * len(scenario.steps) + 1
+    if rows > options.max_rows:
+        raise ParameterError(
+            f"scenario {scenario.name!r} may last {longest_duration(scenario):g} s, which at "
+            f"solver.dt_out = {options.dt_out:g} s is up to {rows:.0f} rows of time series, "
+            f"more than solver.max_rows = {options.max_rows}; set a larger solver.dt_out "
+            "(or solver.max_rows)"
+        )
 
 
 def _supply(y: np.ndarray) -> float:

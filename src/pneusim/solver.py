@@ -91,6 +91,8 @@ class SolverOptions(Component):
     dt_out: float = param(1e-3, "s", "spacing of the output time grid", gt=0)
     max_steps: int = param(2_000_000, "-", "most integration steps before a run is abandoned",
                            ge=1, integer=True)
+    max_rows: int = param(500_000, "-", "most rows of time series a run may keep (a longer "
+                          "run needs a larger dt_out)", ge=1, integer=True)
 
 
 def state_scales(k: Constants) -> np.ndarray:
