@@ -155,6 +155,32 @@ def _hermite(s, h, y0, f0, y1, f1, out):
 
 
 @njit(cache=True)
+def _newton(ts, x, b, h, k, d, ht, hw, hn, Minv, C, wt, fx, out, r, delta):
+    """Solve ``x = b + DG h f(ts, x)`` by simplified Newton, in place; ``(converged, iters)``.
+
+    Converged when the weighted correction falls below ``NEWTON_TOL``; abandoned when it
+    stops shrinking fast enough or is not finite.
+    """
+    nrm_prev = 0.0
+    for it in range(NEWTON_MAXIT):
+        sysm.evaluate(ts, x, k, d, ht, hw, hn, fx, out)
+        for i in range(NY):
+            r[i] = -(x[i] - b[i] - DG * h * fx[i])
+        _solve(Minv, C, r, delta)
+        for i in range(NY):
+            x[i] += delta[i]
+        nrm = _wnorm(delta, wt)
+        if not math.isfinite(nrm):
+            return False, it + 1
+        if nrm < NEWTON_TOL:
+            return True, it + 1
+        if it > 0 and nrm > 0.9 * nrm_prev:
+            return False, it + 1
+        nrm_prev = nrm
+    return False, NEWTON_MAXIT
+
+
+@njit(cache=True)
 def _events(y, k, d, sig, sign, thr, g):
     sysm.body_events(y, k, d, g)
     if sig >= 0:
@@ -238,6 +264,21 @@ def _record(t, y, k, d, ht, hw, hn, step, rec_t, rec_y, rec_o, rec_d, rec_s, nre
     return rec_t, rec_y, rec_o, rec_d, rec_s, nrec + 1
 
 
+@njit(cache=True)
+def _record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec_t, rec_y,
+                 rec_o, rec_d, rec_s, nrec, yp, dy, out):
+    """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite)."""
+    while n_out * dt_out <= t_b:
+        tg = n_out * dt_out
+        if tg > t:
+            _hermite((tg - t) / h, h, y, f0, y1, f1, yp)
+            rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
+                tg, yp, k, d, ht, hw, hn, step, rec_t, rec_y, rec_o, rec_d, rec_s, nrec, dy,
+                out)
+        n_out += 1
+    return rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out
+
+
 @njit(cache=True, nogil=True)
 def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sign, st_thr,
                  st_level, st_timeout, rtol, atol, scale, max_step, dt_out, max_steps,
@@ -282,6 +323,7 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
     Minv = np.empty((N_DYN, N_DYN))
     C = np.empty((NY - N_DYN, N_DYN))
     z = np.empty(NY)
+    b = np.empty(NY)
     y1 = np.empty(NY)
     r = np.empty(NY)
     delta = np.empty(NY)
@@ -354,55 +396,23 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                     h_matrix = h
                 for i in range(NY):
                     wt[i] = atol[i] + rtol * abs(y[i])
-                # Stage 1, trapezoidal rule to t + gamma h.
-                tg = t + GAMMA * h
+                # Stage 1, trapezoidal rule to t + gamma h: z = y + DG h (f0 + f(z)).
                 for i in range(NY):
+                    b[i] = y[i] + DG * h * f0[i]
                     z[i] = y[i] + GAMMA * h * f0[i]
-                ok = False
-                nrm_prev = 0.0
-                iters = 0
-                for it in range(NEWTON_MAXIT):
-                    iters += 1
-                    sysm.evaluate(tg, z, k, d, ht, hw, hn, fz, out)
-                    for i in range(NY):
-                        r[i] = -(z[i] - y[i] - DG * h * (f0[i] + fz[i]))
-                    _solve(Minv, C, r, delta)
-                    for i in range(NY):
-                        z[i] += delta[i]
-                    nrm = _wnorm(delta, wt)
-                    if not math.isfinite(nrm):
-                        break
-                    if nrm < NEWTON_TOL:
-                        ok = True
-                        break
-                    if it > 0 and nrm > 0.9 * nrm_prev:
-                        break
-                    nrm_prev = nrm
+                ok, iters = _newton(t + GAMMA * h, z, b, h, k, d, ht, hw, hn, Minv, C, wt, fz,
+                                    out, r, delta)
                 if ok:
-                    sysm.evaluate(tg, z, k, d, ht, hw, hn, fz, out)
-                    # Stage 2, BDF2 to t + h; predictor: the quadratic through y, f0, z.
+                    sysm.evaluate(t + GAMMA * h, z, k, d, ht, hw, hn, fz, out)
+                    # Stage 2, BDF2 to t + h: y1 = A_Z z - B_Y y + DG h f(y1); predictor: the
+                    # quadratic through y, f0 and z.
                     cq = 1.0 / (GAMMA * GAMMA)
                     for i in range(NY):
+                        b[i] = A_Z * z[i] - B_Y * y[i]
                         y1[i] = y[i] + h * f0[i] + (z[i] - y[i] - GAMMA * h * f0[i]) * cq
-                    ok = False
-                    nrm_prev = 0.0
-                    for it in range(NEWTON_MAXIT):
-                        iters += 1
-                        sysm.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
-                        for i in range(NY):
-                            r[i] = -(y1[i] - A_Z * z[i] + B_Y * y[i] - DG * h * f1[i])
-                        _solve(Minv, C, r, delta)
-                        for i in range(NY):
-                            y1[i] += delta[i]
-                        nrm = _wnorm(delta, wt)
-                        if not math.isfinite(nrm):
-                            break
-                        if nrm < NEWTON_TOL:
-                            ok = True
-                            break
-                        if it > 0 and nrm > 0.9 * nrm_prev:
-                            break
-                        nrm_prev = nrm
+                    ok, it2 = _newton(t + h, y1, b, h, k, d, ht, hw, hn, Minv, C, wt, f1, out,
+                                      r, delta)
+                    iters += it2
                 if not ok:
                     if not fresh:
                         _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
@@ -481,14 +491,9 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                         return (status, te, ye, step_t0, step_t1, step_end, step_y0, step_y1,
                                 nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
                     if record:
-                        while n_out * dt_out <= te:
-                            tg_out = n_out * dt_out
-                            if tg_out > t:
-                                _hermite((tg_out - t) / h, h, y, f0, y1, f1, yp)
-                                rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
-                                    tg_out, yp, k, d, ht, hw, hn, si, rec_t, rec_y, rec_o,
-                                    rec_d, rec_s, nrec, dy, out)
-                            n_out += 1
+                        rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out = _record_span(
+                            t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, si, dt_out, n_out,
+                            rec_t, rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
                     if k.has_tube:
                         sysm.evaluate(te, ye, k, d, ht, hw, hn, dy, out)
                         ht, hw, hn = _store_waves(te, k, ht, hw, hn, out, w, tau_keep)
@@ -514,14 +519,9 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                     break
                 # Accept the whole step.
                 if record:
-                    while n_out * dt_out <= t1:
-                        tg_out = n_out * dt_out
-                        if tg_out > t:
-                            _hermite((tg_out - t) / h, h, y, f0, y1, f1, yp)
-                            rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
-                                tg_out, yp, k, d, ht, hw, hn, si, rec_t, rec_y, rec_o, rec_d,
-                                rec_s, nrec, dy, out)
-                        n_out += 1
+                    rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out = _record_span(
+                        t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, si, dt_out, n_out, rec_t,
+                        rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
                 if k.has_tube:
                     # out still holds the outputs at (t + h, y1), from the slope f1.
                     if record:
