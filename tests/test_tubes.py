@@ -483,19 +483,3 @@ def test_wave_history_same_time_replaces_and_grows():
     assert h.t_last == 9.0
     assert h.at(8.5, 0) == pytest.approx(85.0)
     assert h.at(0.5, 0) == pytest.approx(5.0)
-
-
-def test_wave_history_truncate():
-    h = WaveHistory(0.0, np.array([0.0]))
-    for k in range(1, 5):
-        h.append(float(k), np.array([float(k)]))
-    h.truncate(2.5)
-    assert h.t_last == 2.0
-    with pytest.raises(RuntimeError):
-        h.at(3.0, 0)
-    # appending after a truncation continues from there
-    h.append(2.5, np.array([-1.0]))
-    assert h.at(2.25, 0) == pytest.approx(0.5)  # 2 + (-1 - 2) * 0.5
-    h.truncate(-1.0)  # never forgets the initial value
-    assert h.t_last == 0.0
-    assert h.at(0.0, 0) == 0.0

@@ -312,11 +312,6 @@ class WaveHistory:
         self.w[self.n] = w
         self.n += 1
 
-    def truncate(self, t: float) -> None:
-        """Forget every stored time after ``t`` (used when an event ends a step early)."""
-        while self.n > 1 and self.t[self.n - 1] > t:
-            self.n -= 1
-
     @property
     def t_last(self) -> float:
         """The last stored time, s."""
