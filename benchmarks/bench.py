@@ -74,17 +74,23 @@ def engines(rtol: float, quick: bool) -> None:
               "best scipy method")
 
 
-def real_time_factor() -> None:
+def real_time_factor(quick: bool) -> None:
+    from pneusim.analysis import summarise
     from pneusim.engine import CompiledRun
 
-    print("\n2. Real-time factor of one compiled run (no time series kept)")
+    print("\n2. Real-time factor of one compiled run of the reference task (no time series "
+          "kept), and its error against a tight run")
+    task = pneusim.reference_task(False)
+    tight = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(
+        engine="scipy", rtol=1e-10 if not quick else 1e-8, max_step=2e-4)).summary
     for rtol in (1e-6, 1e-5, 1e-4):
         opt = pneusim.SolverOptions(rtol=rtol)
-        dt, run = best_time(lambda o=opt: CompiledRun(pneusim.System(),
-                                                      pneusim.reference_task(False), o,
+        dt, run = best_time(lambda o=opt: CompiledRun(pneusim.System(), task, o,
                                                       record=False), 5)
+        s = summarise(pneusim.System(), task, run.steps, run.y0, run.y)
+        err = max(abs(s[k] / tight[k] - 1) for k in KEYS) * 100
         print(f"   rtol {rtol:g}: {dt * 1e3:.1f} ms for {run.t:.3f} s simulated, "
-              f"{run.n_steps} steps, real-time factor {run.t / dt:.0f}")
+              f"{run.n_steps} steps, real-time factor {run.t / dt:.0f}, max error {err:.3f} %")
 
 
 def batches(sizes: list[int], rtol: float) -> None:
@@ -118,12 +124,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, to check it runs")
     ap.add_argument("--rtol", type=float, default=1e-6, help="tolerance of the comparison")
-    ap.add_argument("--batch-rtol", type=float, default=1e-5, help="tolerance of the batches")
+    ap.add_argument("--batch-rtol", type=float, default=1e-4, help="tolerance of the batches")
     args = ap.parse_args()
     print(f"pneusim {pneusim.__version__} on {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}")
     engines(args.rtol, args.quick)
-    real_time_factor()
+    real_time_factor(args.quick)
     batches([20, 50] if args.quick else [1000, 10000], args.batch_rtol)
 
 
