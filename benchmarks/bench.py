@@ -48,6 +48,7 @@ def peak_rss_mb() -> float:
 
 
 def engines(rtol: float, quick: bool) -> None:
+    """Section 1: every engine on the reference task, against a tight-tolerance run."""
     print(f"\n1. Reference task, rtol = {rtol:g}: time, steps, error against a tight run")
     for bridging in (False, True):
         task = pneusim.reference_task(bridging)
@@ -60,8 +61,8 @@ def engines(rtol: float, quick: bool) -> None:
             opt = pneusim.SolverOptions(engine=engine, method=method if engine == "scipy"
                                         else "Radau", rtol=rtol)
             repeat = 5 if engine == "compiled" else (1 if quick else 2)
-            dt, res = best_time(lambda o=opt: pneusim.simulate(scenario=task, options=o),
-                                repeat)
+            dt, res = best_time(lambda o=opt, sc=task: pneusim.simulate(scenario=sc,
+                                                                        options=o), repeat)
             err = max(abs(res.summary[k] / tight[k] - 1) for k in KEYS) * 100
             rows.append({"engine": engine, "method": method, "time_ms": dt * 1e3,
                          "steps": res.n_steps, "max_error_%": err})
@@ -75,6 +76,7 @@ def engines(rtol: float, quick: bool) -> None:
 
 
 def real_time_factor(quick: bool) -> None:
+    """Section 2: simulated seconds per wall second, at three tolerances."""
     from pneusim.analysis import summarise
     from pneusim.engine import CompiledRun
 
@@ -94,6 +96,7 @@ def real_time_factor(quick: bool) -> None:
 
 
 def batches(sizes: list[int], rtol: float) -> None:
+    """Section 3: batches of random variants, one and two worker threads."""
     print(f"\n3. Batches of variants of the reference task (rtol = {rtol:g}; load mass "
           "0.5-5 kg, supply 5-8 bar)")
     rng = np.random.default_rng(1)
@@ -121,6 +124,7 @@ def batches(sizes: list[int], rtol: float) -> None:
 
 
 def main() -> None:
+    """Run the three sections."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, to check it runs")
     ap.add_argument("--rtol", type=float, default=1e-6, help="tolerance of the comparison")
