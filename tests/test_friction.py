@@ -196,3 +196,20 @@ def test_settle():
     # other modes are left alone
     assert settle(SLIP, 1.0, 0.0, 500.0, X_LO, X_HI, F_STICK) == (SLIP, 1.0)
     assert settle(LOCKED, 1.0, 0.0, 500.0, X_LO, X_HI, F_STICK) == (LOCKED, 1.0)
+
+
+def test_initial_mode_makes_a_starting_state_consistent():
+    from pneusim.friction import initial_mode
+
+    # on the upper stop moving into it: held there, velocity zeroed
+    assert initial_mode(X_HI, 0.3, 0.0, X_LO, X_HI, F_STICK, DV) == (HELD, 1.0, X_HI, 0.0)
+    # on the lower stop moving into it
+    assert initial_mode(X_LO, -0.3, 0.0, X_LO, X_HI, F_STICK, DV)[0::2] == (HELD, X_LO)
+    # on the lower stop moving away: free, sliding
+    assert initial_mode(X_LO, 0.3, 0.0, X_LO, X_HI, F_STICK, DV)[:2] == (SLIP, 1.0)
+    # inside the band with |F_net| <= F_stick: sticks (v := 0)
+    assert initial_mode(0.0, 0.5e-3, 30.0, X_LO, X_HI, F_STICK, DV) == (HELD, 1.0, 0.0, 0.0)
+    # inside the band with |F_net| > F_stick: breaking away in F_net's direction
+    assert initial_mode(0.0, 0.5e-3, -60.0, X_LO, X_HI, F_STICK, DV)[:2] == (BAND, -1.0)
+    # beyond the band: sliding in the direction of v
+    assert initial_mode(0.0, -0.2, 100.0, X_LO, X_HI, F_STICK, DV)[:2] == (SLIP, -1.0)

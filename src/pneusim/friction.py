@@ -143,6 +143,26 @@ def transition(mode: int, s: float, event: int, v: float, F_net: float,
 
 
 @jitable
+def initial_mode(x: float, v: float, F_net: float, x_lo: float, x_hi: float, F_stick: float,
+                 dV: float) -> tuple[int, float, float, float]:
+    """A mode consistent with a given starting state: ``(mode, s, x, v)``.
+
+    A body on a stop and moving into it is held there (``v := 0``); one inside the band
+    sticks (``v := 0``) unless ``|F_net|`` exceeds ``F_stick``, when it is breaking away in
+    ``F_net``'s direction; one beyond the band slides; one at rest is held (and may then
+    break away, :func:`settle`).
+    """
+    tol = 1e-9 * (x_hi - x_lo)
+    if (x >= x_hi - tol and v >= 0.0) or (x <= x_lo + tol and v <= 0.0):
+        return HELD, 1.0, (x_hi if x >= x_hi - tol else x_lo), 0.0
+    if abs(v) >= dV:
+        return SLIP, (1.0 if v > 0.0 else -1.0), x, v
+    if v != 0.0 and abs(F_net) > F_stick:
+        return BAND, (1.0 if F_net > 0.0 else -1.0), x, v
+    return HELD, 1.0, x, 0.0
+
+
+@jitable
 def settle(mode: int, s: float, x: float, F_net: float, x_lo: float, x_hi: float,
            F_stick: float) -> tuple[int, float]:
     """Mode of a held body that must break away at once (``|F_net| > F_stick``, free side)."""

@@ -21,7 +21,6 @@ and the state.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,18 +142,18 @@ class _Run:
         y[I_V] = 0.0 if scenario.locked else init["v"]
         y[I_XS] = init["x_s"]
         sysm.initial_state(y, k, init["P1"], init["T1"], init["P2"], init["T2"])
-        self.y0 = y.copy()
-        self.y = y
         d = np.zeros(ND)
         if scenario.locked:
             d[D_PMODE] = friction.LOCKED
-        elif abs(y[I_V]) >= k.dV:
-            d[D_PMODE] = friction.SLIP
-            d[D_PS] = math.copysign(1.0, y[I_V])
-        elif y[I_V] != 0.0:
-            d[D_PMODE] = friction.BAND
-            d[D_PS] = math.copysign(1.0, y[I_V])
+        else:
+            F = sysm.net_piston_force(y, y[I_V], k)
+            mode, s, y[I_X], y[I_V] = friction.initial_mode(y[I_X], y[I_V], F, -0.5 * k.L,
+                                                            0.5 * k.L, k.F_stick, k.dV)
+            d[D_PMODE], d[D_PS] = mode, s
+            sysm.initial_state(y, k, init["P1"], init["T1"], init["P2"], init["T2"])
         d[D_SMODE] = friction.HELD
+        self.y0 = y.copy()
+        self.y = y
         self.d = d
         self.t = 0.0
         self.hist = WaveHistory(0.0, sysm.initial_waves(k, init["P1"], init["P2"])) \
