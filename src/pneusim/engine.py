@@ -24,12 +24,14 @@ wrapper as :class:`~pneusim.solver.SimulationError`.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
+from numba import config as numba_config
 from numba import njit
 
 from . import bridging_valve, friction
@@ -50,6 +52,31 @@ from .system import (
     NO,
     NY,
 )
+from .tubes import WAVE_H_MIN, WAVE_STEP
+
+
+def cache_dir() -> Path:
+    """Where the compiled engine is cached: one folder per version of the package's source.
+
+    numba checks only the file of a cached function for changes, not the modules whose
+    functions it compiled in; keying the folder on a hash of every source file of the
+    package makes an edited or upgraded model compile afresh. ``PNEUSIM_CACHE_DIR`` sets the
+    parent folder (default: the user's cache folder).
+    """
+    src = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for f in sorted(src.glob("*.py")):
+        digest.update(f.name.encode())
+        digest.update(f.read_bytes())
+    base = os.environ.get("PNEUSIM_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "pneusim")
+    return Path(base) / f"engine-{digest.hexdigest()[:16]}"
+
+
+CACHE_DIR = cache_dir()
+_numba_cache_dir = numba_config.CACHE_DIR
+numba_config.CACHE_DIR = str(CACHE_DIR)  # read by each @njit(cache=True) below
 
 GAMMA = 2.0 - math.sqrt(2.0)
 DG = 0.5 * GAMMA
@@ -60,6 +87,7 @@ N_DYN = 8
 N_EV = 2 * friction.N_EVENTS + 1
 NEWTON_TOL = 0.03
 NEWTON_MAXIT = 7
+
 
 OK = 0
 E_NONFINITE = 1
@@ -438,6 +466,20 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
                 if en > 1.0:
                     h *= fac
                     continue
+                if k.has_tube:
+                    # The delay history is linear between steps: a step may change the waves
+                    # the tubes send by at most WAVE_STEP of the supply pressure (else air
+                    # is lost or made in transit, and a tube can seem to hold less than none).
+                    sysm.emitted_waves(t + h, k, ht, hw, hn, out, w)
+                    dw = 0.0
+                    for j in range(nw):
+                        dw = max(dw, abs(w[j] - hw[hn - 1, j]))
+                    dw /= k.Ps
+                    if dw > WAVE_STEP and h > WAVE_H_MIN * k.tau:
+                        h *= max(0.1, 0.9 * WAVE_STEP / dw)
+                        continue
+                    if dw > 0.0:
+                        fac = min(fac, max(0.2, 0.9 * WAVE_STEP / dw))
                 status = _check(y1)
                 if status != OK:
                     return (status, t + h, y1, step_t0, step_t1, step_end, step_y0, step_y1,
@@ -610,16 +652,14 @@ class CompiledRun:
         self.rows_step = rec_s[:nrec]
 
 
+numba_config.CACHE_DIR = _numba_cache_dir  # leave numba's setting as it was
+
 _COMPILED_ONCE = False
 
 
 def _cached() -> bool:
-    """Whether numba's cache holds a compiled ``run_compiled`` for this installation."""
-    here = Path(__file__).resolve().parent
-    places = [here / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
-    return any(any(p.rglob("engine.run_compiled-*.nbi")) for p in places if p.is_dir())
+    """Whether the cache holds a compiled ``run_compiled`` for this source."""
+    return CACHE_DIR.is_dir() and any(CACHE_DIR.rglob("engine.run_compiled-*.nbi"))
 
 
 def _announce_compile() -> None:

@@ -50,7 +50,7 @@ from .system import (
     NY,
     Constants,
 )
-from .tubes import WaveHistory
+from .tubes import WAVE_H_MIN, WAVE_STEP, WaveHistory
 
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853")
 ENGINES = ("scipy", "compiled")
@@ -165,6 +165,7 @@ class _Run:
         self.atol = options.rtol * self.scale
         self.n_steps = 0
         self.h_last = 1e-5
+        self.wave_step = self.max_step
         self._dy = np.zeros(NY)
         self._no_t = np.zeros(1)
         self._no_w = np.zeros((1, 1))
@@ -208,6 +209,12 @@ class _Run:
         out = np.empty(NO)
         sysm.evaluate(t, y, self.k, self.d, *self._hist(), self._dy, out)
         return out
+
+    def wave_change(self, t: float, y: np.ndarray) -> float:
+        """Largest change of the waves sent at ``(t, y)`` from the last stored, per ``Ps``."""
+        out = self.outputs(t, y)
+        sysm.emitted_waves(t, self.k, self.hist.t, self.hist.w, self.hist.n, out, self._w)
+        return float(np.max(np.abs(self._w - self.hist.w[self.hist.n - 1]))) / self.k.Ps
 
     def store_waves(self, t: float, y: np.ndarray) -> None:
         if self.hist is None:
@@ -265,8 +272,9 @@ class _Run:
         from scipy import integrate  # only this engine needs scipy: import it late
 
         cls = getattr(integrate, self.opt.method)
-        first = min(self.max_step, self.h_last, 0.5 * (t_bound - t))
-        kw = {"rtol": self.opt.rtol, "atol": self.atol, "max_step": self.max_step,
+        max_step = min(self.max_step, self.wave_step)
+        first = min(max_step, self.h_last, 0.5 * (t_bound - t))
+        kw = {"rtol": self.opt.rtol, "atol": self.atol, "max_step": max_step,
               "first_step": first}
         if self.opt.method in ("Radau", "BDF"):
             kw["jac"] = self.jac
@@ -288,6 +296,7 @@ class _Run:
             solver = self.make_solver(self.t, self.y, t_bound)
             g_old = self.events(self.y)
             t_old = self.t
+            y_old = np.array(self.y)
             while True:
                 self.n_steps += 1
                 if self.n_steps > self.opt.max_steps:
@@ -306,6 +315,19 @@ class _Run:
                 if solver.step_size is not None and solver.step_size > 0:
                     self.h_last = solver.step_size
                 self.check(t_new, y_new)
+                if self.hist is not None:
+                    # The delay history is linear between steps: bound how much a step may
+                    # change the waves the tubes send (as the compiled engine does).
+                    h = t_new - t_old
+                    dw = self.wave_change(t_new, y_new)
+                    if dw > WAVE_STEP and h > WAVE_H_MIN * k.tau:
+                        self.wave_step = h * max(0.1, 0.9 * WAVE_STEP / dw)
+                        self.h_last = self.wave_step
+                        self.t, self.y = t_old, y_old
+                        break
+                    grow = 0.9 * WAVE_STEP / dw if dw > 0.0 else 5.0
+                    self.wave_step = min(self.max_step, h * min(5.0, max(0.2, grow)))
+                    solver.max_step = self.wave_step
                 dense = solver.dense_output()
                 g_new = self.events(y_new)
                 hit = np.nonzero((g_old < 0.0) & (g_new >= 0.0))[0]
@@ -330,6 +352,7 @@ class _Run:
                 self.store_waves(t_new, y_new)
                 g_old = g_new
                 t_old = t_new
+                y_old = np.array(y_new)
                 if solver.status == "finished":
                     self.t = t_new
                     self.y = np.array(y_new)

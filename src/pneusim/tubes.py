@@ -44,6 +44,14 @@ import numpy as np
 from ._jit import jitable
 from .orifice import signed_flow
 
+WAVE_STEP = 0.05
+"""Largest change of a tube's waves over one integration step, as a fraction of the supply
+pressure. The delay history is linear between steps; a wave that changes much within one
+step arrives distorted and air is lost or made in transit, so both engines shorten such a
+step (down to :data:`WAVE_H_MIN` of a segment's delay)."""
+WAVE_H_MIN = 1.0 / 64.0
+"""Fraction of a segment's delay below which a step is not shortened for the waves."""
+
 
 @jitable
 def wave_speed(R: float, T: float, kappa: float, adiabatic: bool) -> float:
