@@ -623,15 +623,12 @@ F1 = ("known bug F1: an integer literal beyond the float range (e.g. 10**400) in
     ("[[steps]]\nduration = 1" + "0" * 400 + "\n", "scenario"),
     ("[[steps]]\nvalve = -1" + "0" * 400 + "\nduration = 1\n", "scenario"),
 ])
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F1)
 def test_a_huge_integer_literal_is_rejected(tmp_path, text, loader):
     path = _write(tmp_path, text)
     v = (check_parameters if loader == "parameters" else check_scenario)(path)
     assert v.status == "rejected", v.detail
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F1 + " Also --set "
-                   "cylinder.D=1000...0 (401 digits): parse_value reads it as an int.")
 def test_a_huge_integer_set_value_is_rejected(tmp_path):
     v = check_set(["cylinder.D=1" + "0" * 400])
     assert v.status == "rejected", v.detail
@@ -646,7 +643,6 @@ F2 = ("known bug F2: an integer of more than 4300 digits raises ValueError ('Exc
       "(--set); cli.main catches neither, so the command line shows a traceback.")
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F2)
 def test_an_integer_of_5000_digits_is_rejected(tmp_path):
     path = _write(tmp_path, "[cylinder]\nD = " + "1" * 5000 + "\n")
     assert check_parameters(path).status == "rejected", check_parameters(path).detail
@@ -662,7 +658,6 @@ F3 = ("known bug F3: an array or inline table nested a few hundred deep (x = [[[
     "[cylinder]\nD = " + "[" * 1000 + "]" * 1000 + "\n",
     "x = " + "{a = " * 1000 + "1" + "}" * 1000 + "\n",
 ])
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F3)
 def test_deep_nesting_is_rejected(tmp_path, text):
     path = _write(tmp_path, text)
     v = check_scenario(path)
@@ -706,7 +701,6 @@ F5 = ("known bug F5: extreme parameter values that the rules accept (no upper li
 
 @pytest.mark.parametrize("item", ["cylinder.D=1e200", "tube.D_t=1e200", "supply.Ps=1e300",
                                   "cylinder.L=1e300"])
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F5)
 def test_an_extreme_accepted_value_fails_cleanly(tmp_path, item):
     out = tmp_path / "o"
     v = check_main(["run", "--set", item, "--set", "solver.max_steps=5", "--out", str(out)],
@@ -728,7 +722,6 @@ F6 = ("known bug F6: an unknown key or part whose name holds a line break (a quo
     '["cyl\\ninder"]\nD = 1\n[[steps]]\nduration = 1\n',
     '[parameters.cylinder]\n"D\\n" = 1\n[[steps]]\nduration = 1\n',
 ])
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F6)
 def test_an_unknown_key_with_a_line_break_gives_a_one_line_error(tmp_path, text):
     v = check_scenario(_write(tmp_path, text))
     assert v.status == "rejected", v.detail

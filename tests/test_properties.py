@@ -708,15 +708,6 @@ def test_a_piston_started_inside_the_stick_band_sticks(worker, engine):
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("x0,v0,P1,P2", [("retracted", 1e-4, "ambient", "supply"),
                                          ("extended", -1e-4, "supply", "ambient")])
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known bug 1 (what c5c3499 leaves): a piston that starts on a stop inside the stick "
-    "band (0 < |v| < dV) with a net force into the stop goes through the stop, as the "
-    "start now sets the band mode breaking away in the force's direction, into the stop, "
-    "and the stop's event function is exactly 0 at t = 0 so its up-crossing is never seen "
-    "(solver.py/engine.py). Initial(x='retracted', v=1e-4, P1='ambient', P2='supply'), "
-    "valve closed: x = -0.1062 m (L/2 = 0.1 m) at 8.9 ms, v = -1.34 m/s, chamber 1's air "
-    "goes negative and the run fails with 'a chamber pressure fell to zero or below'. On a "
-    "stop, a force into it should leave the piston held there."))
 def test_a_piston_started_on_a_stop_inside_the_stick_band_stays_on_it(worker, engine, x0, v0,
                                                                       P1, P2):
     case = Case({"cylinder.L": 0.2}, {"x": x0, "v": v0, "P1": P1, "P2": P2}, "closed", 0.0,
@@ -790,13 +781,6 @@ WAVE_READ_CASE = Case(
 """Found by the soak (seed 21, case 1222)."""
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known bug 3: the compiled engine ends a run with RuntimeError('transport delay: a wave "
-    "past the last computed time was asked for (a step longer than the delay)'), raised by "
-    "tubes.wave_at inside engine.run_compiled, instead of finishing or raising "
-    "SimulationError; the command line shows a traceback. WAVE_READ_CASE: 14 mm bore, 1.2 m "
-    "tubes of 4 segments, valve at u = -0.65 with the bridge opening over 4.4 ms, piston "
-    "starting at -0.24 m/s. The scipy engine finishes the same run and obeys every law."))
 def test_the_compiled_engine_never_reads_a_wave_not_yet_computed(worker):
     outcome = worker.run(WAVE_READ_CASE)
     assert outcome.status in ("ok", "simulation-error"), outcome.detail

@@ -414,7 +414,8 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
             _events(y, k, d, sig, sign, thr, g_old)
             while True:
                 h = min(h, max_step)
-                if t + h >= t_bound or t_bound - (t + h) < 1e-3 * h:
+                if t + h >= t_bound or (t_bound - (t + h) < 1e-3 * h
+                                        and t_bound - t <= max_step):
                     h = t_bound - t
                 if h <= 1e-14 * max(1.0, abs(t)):
                     return (E_STEPSIZE, t, y, step_t0, step_t1, step_end, step_y0, step_y1,
@@ -629,10 +630,13 @@ class CompiledRun:
         w0 = ref.hist.w[0].copy() if k.has_tube else np.zeros(1)
         scale = state_scales(k)
         _announce_compile()
-        res = run_compiled(k, ref.y0.copy(), ref.d.copy(), w0, st_valve, st_bridge,
-                           st_duration, st_sig, st_sign, st_thr, st_level, st_timeout,
-                           options.rtol, options.rtol * scale, scale, ref.max_step,
-                           options.dt_out, options.max_steps, record)
+        try:
+            res = run_compiled(k, ref.y0.copy(), ref.d.copy(), w0, st_valve, st_bridge,
+                               st_duration, st_sig, st_sign, st_thr, st_level, st_timeout,
+                               options.rtol, options.rtol * scale, scale, ref.max_step,
+                               options.dt_out, options.max_steps, record)
+        except RuntimeError as exc:  # raised inside the compiled code (no time known there)
+            raise SimulationError(str(exc), float("nan"), None) from exc
         (status, t, y, t0s, t1s, ends, y0s, y1s, nrec, rec_t, rec_y, rec_o, rec_d, rec_s,
          self.n_steps, self.n_events, self.history_rows) = res
         if status != OK:

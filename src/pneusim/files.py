@@ -313,7 +313,7 @@ def _parameter_tables(
         )
     raw: dict[str, Any] = {}
     for part, table in tables.items():
-        where = f"{prefix}{part}"
+        where = f"{prefix}{_name(part)}"
         if part not in PARTS:
             raise InputError(
                 f"{source}: {where}: unknown part {part!r}; expected one of {', '.join(PARTS)}"
@@ -326,7 +326,7 @@ def _parameter_tables(
         for name, value in table.items():
             if name not in names:
                 raise InputError(
-                    f"{source}: {where}.{name}: unknown parameter {name!r} of {part}; "
+                    f"{source}: {where}.{_name(name)}: unknown parameter {name!r} of {part}; "
                     f"expected one of {', '.join(names)}"
                 )
             raw[f"{part}.{name}"] = value
@@ -353,6 +353,10 @@ def _read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{path}: invalid TOML: nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer literal of more than 4300 digits
+        raise InputError(f"{path}: invalid TOML: {exc}") from None
 
 
 def load_parameters(
@@ -378,7 +382,10 @@ def parse_value(text: str) -> Any:
     if text.lower() in ("true", "false"):
         return text.lower() == "true"
     if _INT.match(text):
-        return int(text)
+        try:
+            return int(text)
+        except ValueError:  # more digits than Python converts
+            return text
     m = _QUANTITY.match(text)
     if m and not m["unit"]:
         return float(m["num"])
@@ -421,9 +428,16 @@ STEP_UNITS = {"name": None, "phase": None, "valve": "-", "bridge": None, "until"
 """Keys of a scenario's ``[[steps]]`` tables and the SI unit of the numeric ones."""
 
 
+def _name(key: object) -> str:
+    """A key as it can stand in a one-line message: quoted unless plain."""
+    text = str(key)
+    return text if text.isprintable() and " " not in text else repr(text)
+
+
 def _unknown(source: str, where: str, key: str, allowed: Sequence[str]) -> InputError:
     return InputError(
-        f"{source}: {where}{key}: unknown key {key!r}; expected one of {', '.join(allowed)}"
+        f"{source}: {_name(where)}{_name(key)}: unknown key {key!r}; expected one of "
+        f"{', '.join(allowed)}"
     )
 
 

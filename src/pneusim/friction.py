@@ -153,12 +153,17 @@ def initial_mode(x: float, v: float, F_net: float, x_lo: float, x_hi: float, F_s
     break away, :func:`settle`).
     """
     tol = 1e-9 * (x_hi - x_lo)
-    if (x >= x_hi - tol and v >= 0.0) or (x <= x_lo + tol and v <= 0.0):
-        return HELD, 1.0, (x_hi if x >= x_hi - tol else x_lo), 0.0
+    at_hi = x >= x_hi - tol
+    at_lo = x <= x_lo + tol
+    if (at_hi and v >= 0.0) or (at_lo and v <= 0.0):
+        return HELD, 1.0, (x_hi if at_hi else x_lo), 0.0
     if abs(v) >= dV:
         return SLIP, (1.0 if v > 0.0 else -1.0), x, v
     if v != 0.0 and abs(F_net) > F_stick:
-        return BAND, (1.0 if F_net > 0.0 else -1.0), x, v
+        s = 1.0 if F_net > 0.0 else -1.0
+        if (at_hi and s > 0.0) or (at_lo and s < 0.0):  # breaking away into the stop
+            return HELD, 1.0, (x_hi if at_hi else x_lo), 0.0
+        return BAND, s, x, v
     return HELD, 1.0, x, 0.0
 
 

@@ -72,6 +72,12 @@ def range_text(meta: dict[str, Any]) -> str:
     return text or "any finite value"
 
 
+def _short(value: object) -> str:
+    """A value for a message, cut short when its text is long (a huge integer)."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:20] + "..." + text[-8:]
+
+
 class Component:
     """Mixin: field-by-field validation from the metadata, then cross-field rules."""
 
@@ -93,8 +99,12 @@ class Component:
                     f"{name} = {value!r}: must be a number ({meta['unit']}), "
                     f"got {type(value).__name__}"
                 )
-            if not math.isfinite(value):
-                raise ParameterError(f"{name} = {value!r}: must be finite")
+            try:
+                finite = math.isfinite(value)
+            except OverflowError:  # an int beyond the float range
+                finite = False
+            if not finite:
+                raise ParameterError(f"{name} = {_short(value)}: must be finite")
             if meta.get("integer"):
                 if float(value) != int(value):
                     raise ParameterError(f"{name} = {value!r}: must be an integer")
@@ -149,8 +159,8 @@ class Ambient(Component):
     """The surroundings: exhaust pressure and temperature."""
 
     part = "ambient"
-    Pa: float = param(101325.0, "Pa", "ambient (exhaust) pressure, absolute", gt=0)
-    T: float = param(293.15, "K", "ambient temperature", gt=0)
+    Pa: float = param(101325.0, "Pa", "ambient (exhaust) pressure, absolute", gt=0, le=1e7)
+    T: float = param(293.15, "K", "ambient temperature", gt=0, le=2000)
 
 
 @dataclass(frozen=True)
@@ -158,8 +168,9 @@ class Supply(Component):
     """The compressed-air supply at the valve's pressure port."""
 
     part = "supply"
-    Ps: float = param(7.0e5, "Pa", "supply pressure, absolute (must exceed ambient)", gt=0)
-    T: float = param(293.15, "K", "supply air temperature", gt=0)
+    Ps: float = param(7.0e5, "Pa", "supply pressure, absolute (must exceed ambient)", gt=0,
+                      le=1e8)
+    T: float = param(293.15, "K", "supply air temperature", gt=0, le=2000)
 
 
 @dataclass(frozen=True)
@@ -167,12 +178,12 @@ class Cylinder(Component):
     """Double-acting cylinder: geometry and moving mass (eq. 1)."""
 
     part = "cylinder"
-    D: float = param(0.032, "m", "bore (piston diameter)", gt=0)
+    D: float = param(0.032, "m", "bore (piston diameter)", gt=0, le=2)
     d: float = param(0.012, "m", "rod diameter (must be below the bore)", ge=0)
-    L: float = param(0.200, "m", "stroke", gt=0)
-    V01: float = param(5.0e-6, "m^3", "dead volume of chamber 1 (cap side)", gt=0)
-    V02: float = param(5.0e-6, "m^3", "dead volume of chamber 2 (rod side)", gt=0)
-    M_p: float = param(0.3, "kg", "piston and rod mass", gt=0)
+    L: float = param(0.200, "m", "stroke", gt=0, le=20)
+    V01: float = param(5.0e-6, "m^3", "dead volume of chamber 1 (cap side)", gt=0, le=1)
+    V02: float = param(5.0e-6, "m^3", "dead volume of chamber 2 (rod side)", gt=0, le=1)
+    M_p: float = param(0.3, "kg", "piston and rod mass", gt=0, le=1e5)
 
     def _check(self) -> None:
         if not self.d < self.D:
@@ -199,8 +210,9 @@ class Load(Component):
     """External load moved by the rod: a mass and a constant force opposing extension."""
 
     part = "load"
-    M_L: float = param(2.0, "kg", "load mass", ge=0)
-    F_L: float = param(0.0, "N", "external force, positive opposing extension")
+    M_L: float = param(2.0, "kg", "load mass", ge=0, le=1e6)
+    F_L: float = param(0.0, "N", "external force, positive opposing extension", ge=-1e8,
+                       le=1e8)
 
 
 @dataclass(frozen=True)
@@ -260,7 +272,7 @@ class Tube(Component):
 
     part = "tube"
     L_t: float = param(1.0, "m", "tube length (0: valve mounted on the cylinder)", ge=0, le=50)
-    D_t: float = param(4.0e-3, "m", "tube inner diameter", gt=0)
+    D_t: float = param(4.0e-3, "m", "tube inner diameter", gt=0, le=0.5)
     segments: int = param(2, "-", "transmission-line segments per tube", ge=2, le=64, integer=True)
     wave_speed: str = param(
         "isothermal", "-", "wave speed sqrt(R T) or sqrt(kappa R T)",
@@ -279,7 +291,7 @@ class Bridge(Component):
     """Normally closed 2/2 on/off valve between the two chambers."""
 
     part = "bridge"
-    D_b: float = param(2.5e-3, "m", "orifice diameter", ge=0)
+    D_b: float = param(2.5e-3, "m", "orifice diameter", ge=0, le=0.5)
     c_f: float = param(0.7, "-", "discharge coefficient", gt=0, le=1)
     t_sw: float = param(2.0e-3, "s", "switching time (linear opening); 0: instant", ge=0)
 

@@ -42,9 +42,14 @@ class ScenarioError(ValueError):
 def _number(value: object, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ScenarioError(f"{what} = {value!r}: must be a number")
-    if not math.isfinite(value):
-        raise ScenarioError(f"{what} = {value!r}: must be finite")
-    return float(value)
+    try:
+        return_value = float(value)
+    except OverflowError:  # an int beyond the float range
+        return_value = math.inf
+    if not math.isfinite(return_value):
+        text = repr(value) if len(repr(value)) <= 40 else repr(value)[:20] + "..."
+        raise ScenarioError(f"{what} = {text}: must be finite")
+    return return_value
 
 
 _COND = re.compile(
