@@ -680,7 +680,6 @@ F4 = ("known bug F4: catastrophic backtracking in the regular expressions that r
     '[[steps]]\nuntil = "x >= 1' + " " * 100000 + 'y"\n',
     '[cylinder]\nD = "1 a' + " " * 100000 + 'b"\n',
 ])
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=F4)
 def test_a_long_value_is_read_quickly(tmp_path, text):
     path = _write(tmp_path, text)
     t0 = time.perf_counter()

@@ -176,8 +176,11 @@ def units_of(si: str) -> list[str]:
 # --- values ---------------------------------------------------------------------------
 
 _QUANTITY = re.compile(
-    r"^\s*(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(?P<unit>\S.*?)?\s*$"
+    r"(?P<num>[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)(?:\s*(?P<unit>\S(?:.*\S)?))?"
 )
+"""A number and an optional unit, matched (``fullmatch``) against stripped text; written
+without ambiguous repetitions so that a long or pathological string is rejected in linear
+time."""
 _INT = re.compile(r"^[-+]?\d+$")
 
 
@@ -194,7 +197,7 @@ def quantity(text: str, si: str, ambient: float | None = Ambient.Pa) -> float:
     pressure (``"6 barg"``); ``None`` refuses gauge values. Raises :class:`ValueError` with a
     message saying what was expected.
     """
-    m = _QUANTITY.match(text)
+    m = _QUANTITY.fullmatch(text.strip())
     if m is None:
         raise ValueError(f"cannot read a number; expected {_expected(si)}")
     number = float(m["num"])
@@ -386,7 +389,7 @@ def parse_value(text: str) -> Any:
             return int(text)
         except ValueError:  # more digits than Python converts
             return text
-    m = _QUANTITY.match(text)
+    m = _QUANTITY.fullmatch(text.strip())
     if m and not m["unit"]:
         return float(m["num"])
     return text
@@ -449,7 +452,7 @@ def _initial(table: Any, source: str, ambient: float) -> Initial:
         if key not in INITIAL_UNITS:
             raise _unknown(source, "initial.", key, list(INITIAL_UNITS))
         where = f"initial.{key}"
-        if isinstance(value, str) and _QUANTITY.match(value):
+        if isinstance(value, str) and _QUANTITY.fullmatch(value.strip()):
             try:
                 value = quantity(value, INITIAL_UNITS[key], ambient)
             except ValueError as exc:

@@ -53,8 +53,8 @@ def _number(value: object, what: str) -> float:
 
 
 _COND = re.compile(
-    r"^\s*(?P<signal>[A-Za-z_][A-Za-z0-9_]*)\s*(?P<op>>=|<=|falls_below|rises_above)\s*"
-    r"(?P<value>.+?)\s*$"
+    r"(?P<signal>[A-Za-z_][A-Za-z0-9_]*)\s*(?P<op>>=|<=|falls_below|rises_above)\s*"
+    r"(?P<value>\S(?:.*\S)?)"
 )
 _VALUE = re.compile(
     r"^(?:(?P<ref>[a-z]+)\s*(?:(?P<sign>[+-])\s*(?P<off>[0-9.eE+-]+))?|(?P<num>[-+]?[0-9.eE+-]+))$"
@@ -88,7 +88,7 @@ class Condition:
         """Parse ``"x >= extended - 0.0005"`` and the like."""
         if not isinstance(text, str):
             raise ScenarioError(f"condition {text!r}: must be a string like 'x >= 0.05'")
-        m = _COND.match(text)
+        m = _COND.fullmatch(text.strip())
         if not m:
             raise ScenarioError(
                 f"condition {text!r}: expected 'SIGNAL OP VALUE', OP one of {', '.join(OPS)}"
