@@ -372,12 +372,9 @@ duration = 0.1
 
 def test_readme_scenario_example_loads(tmp_path: Path) -> None:
     readme = Path(__file__).resolve().parents[1] / "README.md"
-    if not readme.exists():
-        pytest.skip("no README")
     blocks = readme.read_text(encoding="utf-8").split("```toml\n")[1:]
     examples = [b.split("```")[0] for b in blocks if "[[steps]]" in b]
-    if not examples:
-        pytest.skip("no scenario example in the README")
+    assert examples, "the README documents the scenario format with an example"
     for i, text in enumerate(examples):
         scenario, _ = files.load_scenario(write(tmp_path, f"readme{i}.toml", text))
         assert scenario.steps

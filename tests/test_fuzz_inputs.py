@@ -17,7 +17,7 @@ truncation, a BOM, CRLF). Every one must be loaded or rejected with the document
 
 each within a time limit. The tests run a fixed few hundred cases; ``scripts/fuzz_inputs.py``
 runs as many as asked. Inputs of the known bugs F1-F6 below are drawn only by the script
-(the ``known`` flag); each known bug has its own test, marked xfail.
+(the ``known`` flag); each bug found has its own regression test below.
 """
 
 from __future__ import annotations
@@ -542,7 +542,7 @@ KNOWN = {
     "F5": re.compile(r"OverflowError: \(34, 'Numerical result out of range'\)|LinAlgError"),
     "F6": re.compile(r"InputError not one line"),
 }
-"""Signatures of the known bugs (see the tests marked xfail below)."""
+"""Signatures of the bugs found (each fixed, with its regression test below)."""
 
 
 def known_bug(detail: str) -> str | None:
