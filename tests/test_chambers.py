@@ -12,7 +12,6 @@ from pneusim.chambers import (
     MODELS,
     POLYTROPIC,
     THERMAL,
-    gas_mass,
     heat_flow,
     mass_energy_rates,
     polytropic_rate,
@@ -189,10 +188,3 @@ def test_chamber_rates_dispatch():
     # polytropic: the seed's eq. (2) at T = T (its argument): 1.4 * 287 * 300 * 1e-3 / 1e-4
     dP, dT = chamber_rates(POLYTROPIC, *args)
     assert dP == pytest.approx(1.2054e6, rel=1e-9) and dT == 0.0
-
-
-def test_gas_mass():
-    # 1 bar, 1 litre, 293.15 K: 1e5 * 1e-3 / 84134.05 = 1.1885794e-3 kg
-    assert gas_mass(1e5, 1e-3, 293.15, R) == pytest.approx(1.1885794e-3, rel=1e-7)
-    # the full cap side at supply pressure: 7e5 * 1.6584954e-4 / 84134.05 = 1.3798774e-3 kg
-    assert gas_mass(7e5, 1.6584954e-4, 293.15, R) == pytest.approx(1.3798774e-3, rel=1e-6)

@@ -96,9 +96,3 @@ def state_of(model: int, m: float, U: float, V: float, R: float, kappa: float,
     else:
         T = T_w
     return m * R * T / V, T
-
-
-@jitable
-def gas_mass(P: float, V: float, T: float, R: float) -> float:
-    """Mass of gas in a volume, ``P V / (R T)``, kg."""
-    return P * V / (R * T)

@@ -65,7 +65,7 @@ class SimulationError(RuntimeError):
         self.reason = reason
         text = f"simulation failed at t = {t:.6g} s: {reason}"
         if y is not None:
-            names = ("x", "v", "x_s", "v_s", "m1", "U1", "m2", "U2")
+            names = sysm.STATE_NAMES[:8]
             text += "; state " + ", ".join(f"{n}={y[i]:.6g}" for i, n in enumerate(names))
         super().__init__(text)
 

@@ -61,8 +61,7 @@ ND = 8
 (O_PV1, O_PV2, O_QSUP1, O_QEX1, O_QSUP2, O_QEX2, O_QIN1, O_QIN2, O_QBR, O_B, O_FF,
  O_FNET, O_V1, O_V2, O_P1, O_T1, O_P2, O_T2) = range(18)
 NO = 18
-OUTPUT_NAMES = ("p_v1", "p_v2", "mdot_sup1", "mdot_ex1", "mdot_sup2", "mdot_ex2", "mdot_in1",
-                "mdot_in2", "mdot_br", "b", "F_f", "F_net", "V1", "V2", "P1", "T1", "P2", "T2")
+
 
 
 class Constants(NamedTuple):

@@ -145,7 +145,7 @@ def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_
     if dc == 0.0:
         return 0.0
     P = max(0.5 * (c_left + c_right), 1.0)
-    scale = L_t * R * T / (P * A_t * n_junctions)
+    scale = line_resistance(1.0, L_t, R, T, P, A_t) / n_junctions  # per unit R_t
     mag = abs(dc)
     j = mag / (2.0 * Zc + scale * resistance_coefficient(0.0, mu, D_t, Re_lam, Re_turb))
     for _ in range(50):
