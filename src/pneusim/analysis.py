@@ -65,6 +65,18 @@ COLUMNS: dict[str, tuple[str, str]] = {
 }
 """Columns of :attr:`Result.timeseries`: name -> (unit, meaning)."""
 
+SAMPLE_COLUMNS: dict[str, tuple[str, str]] = {
+    "t": ("s", "sample time"),
+    "step": ("-", "index of the scenario step"),
+    "x": ("m", "measured piston position"),
+    "v": ("m/s", "measured piston velocity"),
+    "P1": ("Pa", "measured chamber 1 pressure"),
+    "P2": ("Pa", "measured chamber 2 pressure"),
+    "u": ("-", "valve command held until the next sample"),
+    "bridge": ("-", "bridge command held until the next sample, 1 open, 0 closed"),
+}
+"""Columns of :attr:`Result.samples`: name -> (unit, meaning)."""
+
 
 def normal_litres(mass: float, R: float) -> float:
     """Volume of ``mass`` kg of air at ISO 8778 reference conditions, in litres."""
@@ -90,6 +102,8 @@ class Result:
     y_end: np.ndarray = field(repr=False)
     n_steps: int = 0
     n_events: int = 0
+    samples: pd.DataFrame | None = None
+    """The controllers' samples (columns :data:`SAMPLE_COLUMNS`), None without one."""
 
 
 def simulate(system: System | None = None, scenario: Scenario | None = None,
@@ -150,8 +164,9 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
         "step": np.array(run.rows_step, dtype=int),
     })
     summary = summarise(system, scenario, run.steps, run.y0, run.y)
+    samples = pd.DataFrame(run.samples, columns=list(SAMPLE_COLUMNS)) if run.samples else None
     return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),
-                  run.n_steps, run.n_events)
+                  run.n_steps, run.n_events, samples)
 
 
 def longest_duration(scenario: Scenario) -> float:

@@ -13,7 +13,7 @@ reason, and its figures are empty.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
@@ -71,10 +71,39 @@ def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
         except SimulationError as exc:
             return {"status": f"failed: {exc}"}, None
 
-    if systems:
-        one(0)  # compile or load the engine once, before the threads start
-    n = workers or os.cpu_count() or 1
-    with ThreadPoolExecutor(max_workers=n) as pool:
-        results = list(pool.map(one, range(len(systems))))
+    results = _parallel(one, len(systems), workers)
     table = pd.DataFrame([{**rows[i], **results[i][0]} for i in range(len(rows))])
     return BatchResult(table, [r[1] for r in results] if series else None)
+
+
+def _parallel(one: Callable[[int], Any], n: int, workers: int | None) -> list[Any]:
+    """``[one(i) for i in range(n)]`` in threads (the first alone: it loads the engine)."""
+    if n == 0:
+        return []
+    first = one(0)  # compile or load the engine once, before the threads start
+    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        return [first, *pool.map(one, range(1, n))]
+
+
+def run_scenarios(scenarios: Sequence[Scenario], system: System | None = None,
+                  options: SolverOptions | None = None, *,
+                  workers: int | None = None) -> pd.DataFrame:
+    """Run several scenarios on one system in parallel; one summary row per scenario.
+
+    Each row has ``status`` (``ok`` or ``failed: reason``) and the figures of
+    :func:`pneusim.analysis.summarise`.
+    """
+    system = System() if system is None else system
+    options = SolverOptions() if options is None else options
+    options = replace(options, engine="compiled")
+    from .engine import CompiledRun
+
+    def one(i: int) -> dict[str, Any]:
+        try:
+            run = CompiledRun(system, scenarios[i], options, record=False)
+        except SimulationError as exc:
+            return {"status": f"failed: {exc}"}
+        summary = summarise(system, scenarios[i], run.steps, run.y0, run.y)
+        return {"status": "ok", **summary, "n_steps": run.n_steps}
+
+    return pd.DataFrame(_parallel(one, len(scenarios), workers))

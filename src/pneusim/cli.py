@@ -5,6 +5,10 @@ Commands::
     pneusim run [SCENARIO] [--out DIR] [--params FILE] [--set PART.NAME=VALUE ...]
     pneusim compare [--bridging SCENARIO] [--plain SCENARIO] [--out DIR] [--params FILE]
                     [--set PART.NAME=VALUE ...]
+    pneusim compare --strategy RULE [--switch VALUE] [--valve-during U] [--valve-after U]
+                    [--retract-bridge SECONDS] ...
+    pneusim optimise --limit SECONDS [--metric cycle|extension|retraction] [--strategy RULE]
+                     [--range LOW HIGH] [--grid N] [--max-runs N] [--richer N] ...
     pneusim params
     pneusim scenarios
 
@@ -34,6 +38,7 @@ from .files import InputError
 from .params import ParameterError, System, parameter_table
 from .scenario import BUILTIN, Scenario, ScenarioError, Step
 from .solver import SimulationError, SolverOptions
+from .strategies import RULES, Strategy
 
 PROG = "pneusim"
 INPUT_ERRORS = (InputError, ParameterError, ScenarioError, SimulationError)
@@ -163,18 +168,109 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _strategy(args: argparse.Namespace, switch: float | None = None) -> Strategy:
+    """The bridging strategy the options describe."""
+    kw: dict[str, Any] = {"rule": args.strategy or "position"}
+    value = args.switch if switch is None else switch
+    if value is not None:
+        kw["switch"] = value
+    elif kw["rule"] != "position":
+        raise ScenarioError(f"--strategy {kw['rule']} needs --switch VALUE "
+                            f"(in {RULE_UNITS[kw['rule']]})")
+    for name in ("valve_during", "valve_after", "retract_bridge"):
+        if getattr(args, name) is not None:
+            kw[name] = getattr(args, name)
+    return Strategy(**kw)
+
+
+def _uses_strategy(args: argparse.Namespace) -> bool:
+    return any(getattr(args, n) is not None for n in
+               ("strategy", "switch", "valve_during", "valve_after", "retract_bridge"))
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     """``pneusim compare``: a task with and without bridging, and the air saved."""
     out = Path(args.out)
     files.check_output_dir(out)
+    if _uses_strategy(args) and args.bridging is not None:
+        raise InputError("give either --bridging SCENARIO or a strategy (--strategy, "
+                         "--switch, ...), not both")
+    strategy = _strategy(args) if _uses_strategy(args) else None
     (plain, bridging), system, options = _setup(
-        [args.plain, args.bridging], args.params, args.set or []
+        [args.plain, args.bridging or "reference-bridging"], args.params, args.set or []
     )
+    if strategy is not None:
+        bridging = strategy.scenario(system.cylinder.L)
     r_plain, r_bridge, summary = analysis.compare(system, bridging, plain, options)
     written = _write((r_plain, r_bridge, summary), out)
     if written is None:
         return 1
     _print_compare(r_plain, r_bridge, summary)
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def cmd_optimise(args: argparse.Namespace) -> int:
+    """``pneusim optimise``: the switch point that saves most air within a time limit."""
+    from . import optimise, plots
+
+    out = Path(args.out)
+    files.check_output_dir(out)
+    _, system, options = _setup([], args.params, args.set or [])
+    base = _strategy(args, switch=1.0 if args.strategy in (None, "position") else 1.0)
+    metric = f"{args.metric}_time_s"
+    bounds = None
+    if args.range is not None:
+        bounds = (args.range[0], args.range[1])
+    result = optimise.optimise_switch(args.limit, system, base, metric, bounds=bounds,
+                                      n_grid=args.grid, max_runs=args.max_runs,
+                                      max_seconds=args.max_seconds, options=options)
+    rich = None
+    if args.richer:
+        rich = optimise.frontier(system, args.richer, options=options)
+    summary: dict[str, Any] = {
+        "metric": metric, "limit_s": args.limit, "runs": result.runs,
+        "seconds": result.seconds, "best": result.best,
+        "baseline": {k: result.baseline[k] for k in
+                     ("cycle_time_s", "extension_time_s", "retraction_time_s",
+                      "supply_air_kg", "supply_air_nl")},
+    }
+    if rich is not None:
+        ok = rich[rich["completed"].astype(bool)]
+        fe = ok[ok[metric] <= args.limit]
+        summary["richer_best"] = dict(fe.loc[fe["saving_percent"].idxmax()]) if len(fe) \
+            else None
+    writers: dict[str, Any] = {
+        "trade_off.csv": lambda p: result.curve.to_csv(p, index=False, float_format="%.8g"),
+        "summary.json": lambda p: files.write_json(summary, p),
+        "trade_off.png": lambda p: plots.plot_trade_off(result.curve, p, limit=args.limit,
+                                                       best=result.best, rich=rich,
+                                                       metric=metric),
+    }
+    if rich is not None:
+        writers["frontier.csv"] = lambda p: rich.to_csv(p, index=False, float_format="%.8g")
+    try:
+        written = files.write_files(out, writers)
+    except OSError as exc:
+        _error(f"cannot write the results to {out}: {exc}")
+        return 1
+    b = result.baseline
+    print(f"without bridging: {metric.replace('_s', '').replace('_', ' ')} "
+          f"{b[metric]:.3f} s, supply air {b['supply_air_nl']:.3f} NL per cycle")
+    if result.best is None:
+        print(f"no {base.rule} switch point meets {metric} <= {args.limit:g} s "
+              f"({result.runs} runs)")
+    else:
+        best = result.best
+        print(f"best within {metric} <= {args.limit:g} s: {best['label']}: "
+              f"{best[metric]:.3f} s, saving {best['saving_percent']:.1f} % "
+              f"({best['supply_air_nl']:.3f} NL per cycle), {result.runs} runs in "
+              f"{result.seconds:.1f} s")
+    if rich is not None:
+        rb = summary["richer_best"]
+        if rb is not None:
+            print(f"richer family ({len(rich)} strategies): best within the limit: "
+                  f"{rb['label']}: {rb[metric]:.3f} s, saving {rb['saving_percent']:.1f} %")
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
@@ -253,6 +349,27 @@ def _add_inputs(p: argparse.ArgumentParser, out_default: str) -> None:
                         "(repeatable; see 'pneusim params')")
 
 
+RULE_UNITS = {"position": "fraction of the stroke", "time": "s", "pressure": "Pa",
+              "speed": "m/s"}
+
+
+def _add_strategy(p: argparse.ArgumentParser, switch: bool = True) -> None:
+    p.add_argument("--strategy", choices=RULES, default=None,
+                   help="bridging rule of the extension: " + ", ".join(
+                       f"{r} ({u})" for r, u in RULE_UNITS.items()))
+    if switch:
+        p.add_argument("--switch", type=float, default=None, metavar="VALUE",
+                       help="the rule's switch value (position default: 0.5)")
+    else:
+        p.set_defaults(switch=None)
+    p.add_argument("--valve-during", type=float, default=None, metavar="U",
+                   help="valve command while bridging, [0, 1] (default: 0)")
+    p.add_argument("--valve-after", type=float, default=None, metavar="U",
+                   help="valve command after bridging, (0, 1] (default: 1)")
+    p.add_argument("--retract-bridge", type=float, default=None, metavar="SECONDS",
+                   help="bridge this long before the retraction too (default: 0)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     """Build the argument parser of the ``pneusim`` command."""
     parser = argparse.ArgumentParser(
@@ -275,12 +392,38 @@ def make_parser() -> argparse.ArgumentParser:
                        description="Run a task with and without bridging; write "
                                    "summary.json, plain/ and bridging/ time series and "
                                    "compare.png.")
-    p.add_argument("--bridging", metavar="SCENARIO", default="reference-bridging",
+    p.add_argument("--bridging", metavar="SCENARIO", default=None,
                    help="the run with bridging (default: reference-bridging)")
     p.add_argument("--plain", metavar="SCENARIO", default="reference",
                    help="the run without bridging (default: reference)")
+    _add_strategy(p)
     _add_inputs(p, "pneusim-out")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("optimise", help="find the bridging switch point that saves most "
+                       "air within a time limit",
+                       description="Search the switch point of a bridging strategy that "
+                                   "saves most supply air while the cycle (or a stroke) "
+                                   "meets a time limit; write trade_off.csv, summary.json "
+                                   "and trade_off.png (and frontier.csv with --richer).")
+    p.add_argument("--limit", type=float, required=True, metavar="SECONDS",
+                   help="the time limit, s")
+    p.add_argument("--metric", choices=("cycle", "extension", "retraction"), default="cycle",
+                   help="what the limit applies to (default: cycle)")
+    p.add_argument("--range", type=float, nargs=2, metavar=("LOW", "HIGH"),
+                   help="switch values to search (default: the rule's whole range)")
+    p.add_argument("--grid", type=int, default=11, metavar="N",
+                   help="points of the first grid (default: 11)")
+    p.add_argument("--max-runs", type=int, default=40, metavar="N",
+                   help="most simulations of the search (default: 40)")
+    p.add_argument("--max-seconds", type=float, default=120.0, metavar="S",
+                   help="most wall time of the search, s (default: 120)")
+    p.add_argument("--richer", type=int, default=0, metavar="N",
+                   help="also sample N strategies per rule of the richer family and draw "
+                        "its frontier (default: 0, off)")
+    _add_strategy(p, switch=False)
+    _add_inputs(p, "pneusim-out")
+    p.set_defaults(func=cmd_optimise)
 
     p = sub.add_parser("params", help="list every parameter",
                        description="List every parameter: key, unit, default, valid range.")

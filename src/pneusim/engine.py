@@ -15,8 +15,10 @@ compiled with numba, what the reference path takes from scipy and Python:
   output grid is sampled;
 - the transport-delay history of the tubes in preallocated arrays, trimmed to what the
   delay still needs so that memory does not grow with the length of a run;
-- the scenario's steps, conditions, timeouts and the bridge's ramp, as in
-  :mod:`pneusim.solver`.
+- the conditions that end a step and the bridge's ramp, located as in
+  :mod:`pneusim.solver`; the steps themselves, and the samples of a controller, are driven
+  by :func:`pneusim.solver.drive`, each stretch of held commands one call of the compiled
+  :func:`integrate_span`, which keeps the run's state (and the delay history) between calls.
 
 Failures come back as a status code with the time and the state, raised by the Python
 wrapper as :class:`~pneusim.solver.SimulationError`.
@@ -38,12 +40,11 @@ from . import bridging_valve, friction
 from . import system as sysm
 from .params import System
 from .scenario import Scenario
-from .solver import SolverOptions, StepRecord, compile_condition, state_scales
+from .solver import SolverOptions, StepRecord, state_scales
 from .system import (
     D_BCMD,
     D_BSTART,
     D_TCMD,
-    D_U,
     I_M1,
     I_M2,
     I_U1,
@@ -56,18 +57,22 @@ from .tubes import WAVE_H_MIN, WAVE_STEP
 
 
 def cache_dir() -> Path:
-    """Where the compiled engine is cached: one folder per version of the package's source.
+    """Where the compiled engine is cached: one folder per version of the compiled source.
 
     numba checks only the file of a cached function for changes, not the modules whose
     functions it compiled in; keying the folder on a hash of every source file of the
-    package makes an edited or upgraded model compile afresh. ``PNEUSIM_CACHE_DIR`` sets the
-    parent folder (default: the user's cache folder).
+    package that holds compiled code (``@jitable`` or ``@njit``) makes an edited or
+    upgraded model compile afresh, while edits elsewhere (controllers, analysis, the command
+    line) keep the cache. ``PNEUSIM_CACHE_DIR`` sets the parent folder (default: the user's
+    cache folder).
     """
     src = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for f in sorted(src.glob("*.py")):
-        digest.update(f.name.encode())
-        digest.update(f.read_bytes())
+        text = f.read_bytes()
+        if b"@jitable" in text or b"@njit" in text or f.name == "_jit.py":
+            digest.update(f.name.encode())
+            digest.update(text)
     base = os.environ.get("PNEUSIM_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
         "pneusim")
@@ -104,11 +109,6 @@ REASONS = {
     E_STEPSIZE: "the step size fell below the smallest the integrator can take",
     E_CHATTER: "switching without end (chattering)",
 }
-
-ENDED_DURATION = 0
-ENDED_CONDITION = 1
-ENDED_TIMEOUT = 2
-
 
 @njit(cache=True)
 def _wnorm(v: np.ndarray, w: np.ndarray) -> float:
@@ -307,40 +307,63 @@ def _record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out
     return rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out
 
 
-@njit(cache=True, nogil=True)
-def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sign, st_thr,
-                 st_level, st_timeout, rtol, atol, scale, max_step, dt_out, max_steps,
-                 record):
-    """Integrate a scenario.
+# Slots of the float and integer run-state vectors passed between calls of :func:`integrate_span`.
+S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL = range(5)
+N_S = 5
+J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME = range(6)
+N_J = 6
 
-    Returns the status, the time and state (of the end, or of a failure), the steps' start
-    and end times, how each ended and the states there, the recorded rows, the numbers of
-    steps and events, and the size the delay history grew to.
+
+@njit(cache=True)
+def _command(t, y, d, k, u, bridge):
+    """Compiled :func:`pneusim.system.set_commands`."""
+    sysm.set_commands(t, y, d, k, u, bridge)
+
+
+@njit(cache=True)
+def _record_point(k, y, d, sv, iv, ht, hw, step, rec_t, rec_y, rec_o, rec_d, rec_s):
+    """Record the present point unless it is recorded already; returns the arrays."""
+    nrec = iv[J_NREC]
+    t = sv[S_T]
+    if nrec == 0 or rec_t[nrec - 1] < t:
+        dy = np.empty(NY)
+        out = np.empty(NO)
+        rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
+            t, y, k, d, ht, hw, iv[J_HN], step, rec_t, rec_y, rec_o, rec_d, rec_s, nrec, dy,
+            out)
+        iv[J_NREC] = nrec
+    return rec_t, rec_y, rec_o, rec_d, rec_s
+
+
+@njit(cache=True, nogil=True)
+def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, rtol, atol,
+                   scale, max_step, dt_out, max_steps, record, rec_t, rec_y, rec_o, rec_d,
+                   rec_s, y_fail):
+    """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
+
+    The condition is ``sign (signal sig - thr) >= 0`` (``sig < 0``: none), found where it
+    crosses zero and, for a ``level`` condition, wherever a mode switch leaves it >= 0
+    (a crossing one also fires when a switch makes it jump across zero). The state ``y``,
+    the discrete state ``d`` and the run-state vectors ``sv`` (time, step size, ...) and
+    ``iv`` (history and record counts, step and event counts) are updated in place, so a
+    run is any sequence of calls: one per scenario step, or one per controller sample.
+
+    Returns ``(status, condition_hit, ht, hw, rec_t, rec_y, rec_o, rec_d, rec_s)``; the
+    history and record arrays are new when they had to grow. On failure ``sv[S_TFAIL]`` and
+    ``y_fail`` hold the time and the state where it failed.
     """
-    nst = st_valve.size
-    y = y0.copy()
-    d = d0.copy()
-    nw = w0.size
-    ht = np.empty(1024)
-    hw = np.empty((1024, nw))
-    ht[0] = 0.0
-    hw[0, :] = w0
-    hn = 1
-    tau_keep = (k.tau + max_step) * 1.5
+    t = sv[S_T]
+    h = sv[S_H]
+    t_last_event = sv[S_TLAST]
+    tau_keep = sv[S_TAU_KEEP]
+    hn = iv[J_HN]
+    nrec = iv[J_NREC]
+    n_out = iv[J_NOUT]
+    n_steps = iv[J_NSTEPS]
+    n_events = iv[J_NEVENTS]
+    same_time = iv[J_SAME]
+    nw = hw.shape[1]
     w = np.empty(nw)
-    step_t0 = np.zeros(nst)
-    step_t1 = np.zeros(nst)
-    step_end = np.zeros(nst, dtype=np.int64)
-    step_y0 = np.zeros((nst, NY))
-    step_y1 = np.zeros((nst, NY))
-    cap = 1024 if record else 1
-    rec_t = np.empty(cap)
-    rec_y = np.empty((cap, NY))
-    rec_o = np.empty((cap, NO))
-    rec_d = np.empty((cap, ND))
-    rec_s = np.empty(cap, dtype=np.int64)
-    nrec = 0
-    n_out = 1
 
     f0 = np.empty(NY)
     f1 = np.empty(NY)
@@ -364,296 +387,300 @@ def run_compiled(k, y0, d0, w0, st_valve, st_bridge, st_duration, st_sig, st_sig
     g_new = np.empty(N_EV)
     g_tmp = np.empty(N_EV)
 
-    t = 0.0
-    h = min(1e-5, max_step)
-    n_steps = 0
-    n_events = 0
-    same_time = 0
-    t_last_event = -1.0
-    if record:
-        rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
-            t, y, k, d, ht, hw, hn, 0, rec_t, rec_y, rec_o, rec_d, rec_s, nrec, dy, out)
-
-    for si in range(nst):
-        if not math.isnan(st_valve[si]):
-            d[D_U] = st_valve[si]
-        if st_bridge[si] >= 0:
-            b_now = sysm.bridge_opening(t, d, k)
-            d[D_BSTART] = b_now
-            d[D_TCMD] = t
-            d[D_BCMD] = float(st_bridge[si])
-        sysm.settle_modes(y, d, k)
-        step_t0[si] = t
-        step_y0[si, :] = y
-        sig = st_sig[si]
-        sign = st_sign[si]
-        thr = st_thr[si]
-        ended = ENDED_DURATION
-        skip = False
-        if sig >= 0:
-            t_end = t + st_timeout[si]
-            if st_level[si] and sign * (sysm.signal_value(sig, y, d, k) - thr) >= 0.0:
-                ended = ENDED_CONDITION
-                skip = True
-        else:
-            t_end = t + st_duration[si]
-        condition_hit = False
-        while (not skip) and t < t_end and not condition_hit:
-            t_bound = t_end
-            ramp = bridging_valve.ramp_end(d[D_TCMD], d[D_BCMD], d[D_BSTART], k.t_sw)
-            if t < ramp < t_bound:
-                t_bound = ramp
-            if t_bound - t <= 1e-12 * max(1.0, abs(t_bound)):
-                t = t_bound
-                continue
-            # (Re)start: slope, Jacobian, events at the current point.
-            sysm.evaluate(t, y, k, d, ht, hw, hn, f0, out)
-            _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
-            fresh = True
-            h_matrix = -1.0
-            _events(y, k, d, sig, sign, thr, g_old)
-            while True:
-                h = min(h, max_step)
-                if t + h >= t_bound or (t_bound - (t + h) < 1e-3 * h
-                                        and t_bound - t <= max_step):
-                    h = t_bound - t
-                if h <= 1e-14 * max(1.0, abs(t)):
-                    return (E_STEPSIZE, t, y, step_t0, step_t1, step_end, step_y0, step_y1,
-                            nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
-                if h != h_matrix:
-                    _newton_matrix(J, h, Minv, C)
-                    h_matrix = h
+    status = OK
+    condition_hit = False
+    while t < t_end and not condition_hit and status == OK:
+        t_bound = t_end
+        ramp = bridging_valve.ramp_end(d[D_TCMD], d[D_BCMD], d[D_BSTART], k.t_sw)
+        if t < ramp < t_bound:
+            t_bound = ramp
+        if t_bound - t <= 1e-12 * max(1.0, abs(t_bound)):
+            t = t_bound
+            continue
+        # (Re)start: slope, Jacobian, events at the current point.
+        sysm.evaluate(t, y, k, d, ht, hw, hn, f0, out)
+        _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+        fresh = True
+        h_matrix = -1.0
+        _events(y, k, d, sig, sign, thr, g_old)
+        while True:
+            h = min(h, max_step)
+            if t + h >= t_bound or (t_bound - (t + h) < 1e-3 * h and t_bound - t <= max_step):
+                h = t_bound - t
+            if h <= 1e-14 * max(1.0, abs(t)):
+                status = E_STEPSIZE
+                sv[S_TFAIL] = t
+                y_fail[:] = y
+                break
+            if h != h_matrix:
+                _newton_matrix(J, h, Minv, C)
+                h_matrix = h
+            for i in range(NY):
+                wt[i] = atol[i] + rtol * abs(y[i])
+            # Stage 1, trapezoidal rule to t + gamma h: z = y + DG h (f0 + f(z)).
+            for i in range(NY):
+                b[i] = y[i] + DG * h * f0[i]
+                z[i] = y[i] + GAMMA * h * f0[i]
+            ok, iters = _newton(t + GAMMA * h, z, b, h, k, d, ht, hw, hn, Minv, C, wt, fz,
+                                out, r, delta)
+            if ok:
+                sysm.evaluate(t + GAMMA * h, z, k, d, ht, hw, hn, fz, out)
+                # Stage 2, BDF2 to t + h: y1 = A_Z z - B_Y y + DG h f(y1); predictor: the
+                # quadratic through y, f0 and z.
+                cq = 1.0 / (GAMMA * GAMMA)
                 for i in range(NY):
-                    wt[i] = atol[i] + rtol * abs(y[i])
-                # Stage 1, trapezoidal rule to t + gamma h: z = y + DG h (f0 + f(z)).
-                for i in range(NY):
-                    b[i] = y[i] + DG * h * f0[i]
-                    z[i] = y[i] + GAMMA * h * f0[i]
-                ok, iters = _newton(t + GAMMA * h, z, b, h, k, d, ht, hw, hn, Minv, C, wt, fz,
-                                    out, r, delta)
-                if ok:
-                    sysm.evaluate(t + GAMMA * h, z, k, d, ht, hw, hn, fz, out)
-                    # Stage 2, BDF2 to t + h: y1 = A_Z z - B_Y y + DG h f(y1); predictor: the
-                    # quadratic through y, f0 and z.
-                    cq = 1.0 / (GAMMA * GAMMA)
-                    for i in range(NY):
-                        b[i] = A_Z * z[i] - B_Y * y[i]
-                        y1[i] = y[i] + h * f0[i] + (z[i] - y[i] - GAMMA * h * f0[i]) * cq
-                    ok, it2 = _newton(t + h, y1, b, h, k, d, ht, hw, hn, Minv, C, wt, f1, out,
-                                      r, delta)
-                    iters += it2
-                if not ok:
-                    if not fresh:
-                        _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
-                        fresh = True
-                    else:
-                        h *= 0.25
-                    h_matrix = -1.0
-                    continue
-                sysm.hold_still(y1, y, d)
-                sysm.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
-                # Error estimate from the three slopes, filtered by the Newton matrix.
-                for i in range(NY):
-                    est[i] = 2.0 * C_ERR * h * (f0[i] / GAMMA - fz[i] / (GAMMA * (1.0 - GAMMA))
-                                                + f1[i] / (1.0 - GAMMA))
-                _solve(Minv, C, est, err)
-                for i in range(NY):
-                    wt[i] = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
-                en = _wnorm(err, wt)
-                if not math.isfinite(en):
-                    en = 1e10
-                fac = 0.9 * en ** (-1.0 / 3.0) if en > 0.0 else 5.0
-                fac = min(5.0, max(0.2, fac))
-                if en > 1.0:
-                    h *= fac
-                    continue
-                if k.has_tube:
-                    # The delay history is linear between steps: a step may change the waves
-                    # the tubes send by at most WAVE_STEP of the supply pressure (else air
-                    # is lost or made in transit, and a tube can seem to hold less than none).
-                    sysm.emitted_waves(t + h, k, ht, hw, hn, out, w)
-                    dw = 0.0
-                    for j in range(nw):
-                        dw = max(dw, abs(w[j] - hw[hn - 1, j]))
-                    dw /= k.Ps
-                    if dw > WAVE_STEP and h > WAVE_H_MIN * k.tau:
-                        h *= max(0.1, 0.9 * WAVE_STEP / dw)
-                        continue
-                    if dw > 0.0:
-                        fac = min(fac, max(0.2, 0.9 * WAVE_STEP / dw))
-                status = _check(y1)
-                if status != OK:
-                    return (status, t + h, y1, step_t0, step_t1, step_end, step_y0, step_y1,
-                            nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
-                n_steps += 1
-                if n_steps > max_steps:
-                    return (E_MAXSTEPS, t + h, y1, step_t0, step_t1, step_end, step_y0,
-                            step_y1, nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps,
-                            n_events, ht.size)
-                t1 = t + h
-                if t_bound - t1 < 1e-12 * max(1.0, abs(t_bound)):
-                    t1 = t_bound
-                # Switches in (t, t1]?
-                _events(y1, k, d, sig, sign, thr, g_new)
-                ie = -1
-                s_best = 2.0
-                for e in range(N_EV):
-                    if g_old[e] < 0.0 <= g_new[e]:
-                        lo = 0.0
-                        hi = 1.0
-                        glo = g_old[e]
-                        ghi = g_new[e]
-                        side = 0
-                        for _ in range(100):
-                            sm = (lo * ghi - hi * glo) / (ghi - glo)
-                            _hermite(sm, h, y, f0, y1, f1, ye)
-                            _events(ye, k, d, sig, sign, thr, g_tmp)
-                            gm = g_tmp[e]
-                            if gm >= 0.0:
-                                hi = sm
-                                ghi = gm
-                                if side == 1:
-                                    glo *= 0.5
-                                side = 1
-                            else:
-                                lo = sm
-                                glo = gm
-                                if side == -1:
-                                    ghi *= 0.5
-                                side = -1
-                            if (hi - lo) * h <= 1e-13 * max(1.0, t1):
-                                break
-                        if hi < s_best:
-                            s_best = hi
-                            ie = e
-                if ie >= 0:
-                    te = t + s_best * h
-                    _hermite(s_best, h, y, f0, y1, f1, ye)
-                    status = _check(ye)
-                    if status != OK:
-                        return (status, te, ye, step_t0, step_t1, step_end, step_y0, step_y1,
-                                nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
-                    if record:
-                        rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out = _record_span(
-                            t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, si, dt_out, n_out,
-                            rec_t, rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
-                    if k.has_tube:
-                        sysm.evaluate(te, ye, k, d, ht, hw, hn, dy, out)
-                        ht, hw, hn = _store_waves(te, k, ht, hw, hn, out, w, tau_keep)
-                    if te - t_last_event < 1e-12:
-                        same_time += 1
-                    else:
-                        same_time = 0
-                    t_last_event = te
-                    if same_time > 50:
-                        return (E_CHATTER, te, ye, step_t0, step_t1, step_end, step_y0,
-                                step_y1, nrec, rec_t, rec_y, rec_o, rec_d, rec_s, n_steps,
-                                n_events, ht.size)
-                    n_events += 1
-                    t = te
-                    for i in range(NY):
-                        y[i] = ye[i]
-                    h = max(0.5 * h, 1e-7)
-                    if ie == N_EV - 1:
-                        condition_hit = True
-                    else:
-                        sysm.apply_body_event(ie, y, d, k)
-                        sysm.settle_modes(y, d, k)
-                    break
-                # Accept the whole step.
-                if record:
-                    rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out = _record_span(
-                        t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, si, dt_out, n_out, rec_t,
-                        rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
-                if k.has_tube:
-                    # out still holds the outputs at (t + h, y1), from the slope f1.
-                    if record:
-                        sysm.evaluate(t1, y1, k, d, ht, hw, hn, dy, out)
-                    ht, hw, hn = _store_waves(t1, k, ht, hw, hn, out, w, tau_keep)
-                t = t1
-                for i in range(NY):
-                    y[i] = y1[i]
-                    f0[i] = f1[i]
-                for e in range(N_EV):
-                    g_old[e] = g_new[e]
-                fresh = False
-                if iters > 4:
+                    b[i] = A_Z * z[i] - B_Y * y[i]
+                    y1[i] = y[i] + h * f0[i] + (z[i] - y[i] - GAMMA * h * f0[i]) * cq
+                ok, it2 = _newton(t + h, y1, b, h, k, d, ht, hw, hn, Minv, C, wt, f1, out,
+                                  r, delta)
+                iters += it2
+            if not ok:
+                if not fresh:
                     _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
                     fresh = True
-                    h_matrix = -1.0
+                else:
+                    h *= 0.25
+                h_matrix = -1.0
+                continue
+            sysm.hold_still(y1, y, d)
+            sysm.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
+            # Error estimate from the three slopes, filtered by the Newton matrix.
+            for i in range(NY):
+                est[i] = 2.0 * C_ERR * h * (f0[i] / GAMMA - fz[i] / (GAMMA * (1.0 - GAMMA))
+                                            + f1[i] / (1.0 - GAMMA))
+            _solve(Minv, C, est, err)
+            for i in range(NY):
+                wt[i] = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
+            en = _wnorm(err, wt)
+            if not math.isfinite(en):
+                en = 1e10
+            fac = 0.9 * en ** (-1.0 / 3.0) if en > 0.0 else 5.0
+            fac = min(5.0, max(0.2, fac))
+            if en > 1.0:
                 h *= fac
-                if t >= t_bound:
+                continue
+            if k.has_tube:
+                # The delay history is linear between steps: a step may change the waves
+                # the tubes send by at most WAVE_STEP of the supply pressure (else air is
+                # lost or made in transit, and a tube can seem to hold less than none).
+                sysm.emitted_waves(t + h, k, ht, hw, hn, out, w)
+                dw = 0.0
+                for j in range(nw):
+                    dw = max(dw, abs(w[j] - hw[hn - 1, j]))
+                dw /= k.Ps
+                if dw > WAVE_STEP and h > WAVE_H_MIN * k.tau:
+                    h *= max(0.1, 0.9 * WAVE_STEP / dw)
+                    continue
+                if dw > 0.0:
+                    fac = min(fac, max(0.2, 0.9 * WAVE_STEP / dw))
+            status = _check(y1)
+            if status == OK and n_steps + 1 > max_steps:
+                status = E_MAXSTEPS
+            if status != OK:
+                sv[S_TFAIL] = t + h
+                y_fail[:] = y1
+                break
+            n_steps += 1
+            t1 = t + h
+            if t_bound - t1 < 1e-12 * max(1.0, abs(t_bound)):
+                t1 = t_bound
+            # Switches in (t, t1]?
+            _events(y1, k, d, sig, sign, thr, g_new)
+            ie = -1
+            s_best = 2.0
+            for e in range(N_EV):
+                if g_old[e] < 0.0 <= g_new[e]:
+                    lo = 0.0
+                    hi = 1.0
+                    glo = g_old[e]
+                    ghi = g_new[e]
+                    side = 0
+                    for _ in range(100):
+                        sm = (lo * ghi - hi * glo) / (ghi - glo)
+                        _hermite(sm, h, y, f0, y1, f1, ye)
+                        _events(ye, k, d, sig, sign, thr, g_tmp)
+                        gm = g_tmp[e]
+                        if gm >= 0.0:
+                            hi = sm
+                            ghi = gm
+                            if side == 1:
+                                glo *= 0.5
+                            side = 1
+                        else:
+                            lo = sm
+                            glo = gm
+                            if side == -1:
+                                ghi *= 0.5
+                            side = -1
+                        if (hi - lo) * h <= 1e-13 * max(1.0, t1):
+                            break
+                    if hi < s_best:
+                        s_best = hi
+                        ie = e
+            if ie >= 0:
+                te = t + s_best * h
+                _hermite(s_best, h, y, f0, y1, f1, ye)
+                status = _check(ye)
+                if status != OK:
+                    sv[S_TFAIL] = te
+                    y_fail[:] = ye
                     break
-        if condition_hit:
-            ended = ENDED_CONDITION
-        elif sig >= 0 and not skip:
-            ended = ENDED_TIMEOUT
-        step_t1[si] = t
-        step_y1[si, :] = y
-        step_end[si] = ended
-        if record and (nrec == 0 or rec_t[nrec - 1] < t):
-            rec_t, rec_y, rec_o, rec_d, rec_s, nrec = _record(
-                t, y, k, d, ht, hw, hn, si, rec_t, rec_y, rec_o, rec_d, rec_s, nrec, dy, out)
-    return (OK, t, y, step_t0, step_t1, step_end, step_y0, step_y1, nrec, rec_t, rec_y,
-            rec_o, rec_d, rec_s, n_steps, n_events, ht.size)
-
-
-_ENDED = {ENDED_DURATION: "duration", ENDED_CONDITION: "condition", ENDED_TIMEOUT: "timeout"}
+                if record:
+                    rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out = _record_span(
+                        t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
+                        rec_t, rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
+                if k.has_tube:
+                    sysm.evaluate(te, ye, k, d, ht, hw, hn, dy, out)
+                    ht, hw, hn = _store_waves(te, k, ht, hw, hn, out, w, tau_keep)
+                if te - t_last_event < 1e-12:
+                    same_time += 1
+                else:
+                    same_time = 0
+                t_last_event = te
+                if same_time > 50:
+                    status = E_CHATTER
+                    sv[S_TFAIL] = te
+                    y_fail[:] = ye
+                    break
+                n_events += 1
+                t = te
+                for i in range(NY):
+                    y[i] = ye[i]
+                h = max(0.5 * h, 1e-7)
+                if ie == N_EV - 1:
+                    condition_hit = True
+                else:
+                    _events(y, k, d, sig, sign, thr, g_tmp)
+                    g_pre = g_tmp[N_EV - 1]
+                    sysm.apply_body_event(ie, y, d, k)
+                    sysm.settle_modes(y, d, k)
+                    _events(y, k, d, sig, sign, thr, g_tmp)
+                    if sig >= 0 and g_tmp[N_EV - 1] >= 0.0 and (level or g_pre < 0.0):
+                        condition_hit = True
+                break
+            # Accept the whole step.
+            if record:
+                rec_t, rec_y, rec_o, rec_d, rec_s, nrec, n_out = _record_span(
+                    t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec_t,
+                    rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
+            if k.has_tube:
+                # out still holds the outputs at (t + h, y1), from the slope f1.
+                if record:
+                    sysm.evaluate(t1, y1, k, d, ht, hw, hn, dy, out)
+                ht, hw, hn = _store_waves(t1, k, ht, hw, hn, out, w, tau_keep)
+            t = t1
+            for i in range(NY):
+                y[i] = y1[i]
+                f0[i] = f1[i]
+            for e in range(N_EV):
+                g_old[e] = g_new[e]
+            fresh = False
+            if iters > 4:
+                _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                fresh = True
+                h_matrix = -1.0
+            h *= fac
+            if t >= t_bound:
+                break
+    sv[S_T] = t
+    sv[S_H] = h
+    sv[S_TLAST] = t_last_event
+    iv[J_HN] = hn
+    iv[J_NREC] = nrec
+    iv[J_NOUT] = n_out
+    iv[J_NSTEPS] = n_steps
+    iv[J_NEVENTS] = n_events
+    iv[J_SAME] = same_time
+    return status, condition_hit, ht, hw, rec_t, rec_y, rec_o, rec_d, rec_s
 
 
 class CompiledRun:
-    """A finished compiled run, shaped like the reference path's run for the analysis."""
+    """A run on the compiled engine, shaped like the reference path's run for the analysis.
+
+    The scenario's steps are driven by :func:`pneusim.solver.drive`, as on the reference
+    path; each stretch of held commands is one call of the compiled :func:`integrate_span`.
+    """
 
     def __init__(self, system: System, scenario: Scenario, options: SolverOptions,
                  record: bool = True) -> None:
-        from .solver import SimulationError, _Run
+        from .solver import _Run, drive
 
         ref = _Run(system, scenario, options)  # initial state and constants, shared
-        k = ref.k
-        self.k = k
+        self.system = system
+        self.k = k = ref.k
         self.y0 = ref.y0.copy()
-        steps = scenario.steps
-        n = len(steps)
-        st_valve = np.array([np.nan if s.valve is None else s.valve for s in steps])
-        st_bridge = np.array([-1 if s.bridge is None else int(s.bridge) for s in steps],
-                             dtype=np.int64)
-        st_duration = np.array([np.nan if s.duration is None else s.duration for s in steps])
-        st_sig = np.full(n, -1, dtype=np.int64)
-        st_sign = np.zeros(n)
-        st_thr = np.zeros(n)
-        st_level = np.zeros(n, dtype=np.bool_)
-        st_timeout = np.array([s.timeout for s in steps])
-        for i, s in enumerate(steps):
-            if s.until is not None:
-                st_sig[i], st_sign[i], st_thr[i] = compile_condition(s.until, system)
-                st_level[i] = s.until.op in (">=", "<=")
+        self.y = ref.y0.copy()
+        self.d = ref.d.copy()
+        self.record = record
+        self.options = options
         w0 = ref.hist.w[0].copy() if k.has_tube else np.zeros(1)
-        scale = state_scales(k)
+        self.ht = np.empty(1024)
+        self.hw = np.empty((1024, w0.size))
+        self.ht[0] = 0.0
+        self.hw[0, :] = w0
+        self.sv = np.zeros(N_S)
+        self.sv[S_H] = min(1e-5, ref.max_step)
+        self.sv[S_TLAST] = -1.0
+        self.sv[S_TAU_KEEP] = (k.tau + ref.max_step) * 1.5
+        self.iv = np.zeros(N_J, dtype=np.int64)
+        self.iv[J_HN] = 1
+        self.iv[J_NOUT] = 1
+        cap = 1024 if record else 1
+        self.rec = (np.empty(cap), np.empty((cap, NY)), np.empty((cap, NO)),
+                    np.empty((cap, ND)), np.empty(cap, dtype=np.int64))
+        self.scale = state_scales(k)
+        self.atol = options.rtol * self.scale
+        self.max_step = ref.max_step
+        self.y_fail = np.zeros(NY)
+        self.step_index = 0
+        self.steps: list[StepRecord] = []
+        self.samples: list = []
         _announce_compile()
+        drive(self, system, scenario)
+        nrec = int(self.iv[J_NREC])
+        self.rows_t, self.rows_y, self.rows_o, self.rows_d, self.rows_step = (
+            a[:nrec] for a in self.rec)
+        self.n_steps = int(self.iv[J_NSTEPS])
+        self.n_events = int(self.iv[J_NEVENTS])
+        self.history_rows = int(self.ht.size)
+
+    @property
+    def t(self) -> float:
+        """The present time, s."""
+        return float(self.sv[S_T])
+
+    def command(self, u: float, bridge: int) -> None:
+        """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
+        _command(self.sv[S_T], self.y, self.d, self.k, u, bridge)
+
+    def record_point(self) -> None:
+        """Record the present point unless it is recorded already."""
+        if self.record:
+            self.rec = _record_point(self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                                    self.step_index, *self.rec)
+
+    def advance(self, t_end: float, cond: tuple[int, float, float] | None,
+                level: bool = False) -> bool:
+        """Integrate to ``t_end`` or the condition; whether the condition ended it."""
+        from .solver import SimulationError
+
+        sig, sign, thr = (-1, 0.0, 0.0) if cond is None else cond
+        opt = self.options
         try:
-            res = run_compiled(k, ref.y0.copy(), ref.d.copy(), w0, st_valve, st_bridge,
-                               st_duration, st_sig, st_sign, st_thr, st_level, st_timeout,
-                               options.rtol, options.rtol * scale, scale, ref.max_step,
-                               options.dt_out, options.max_steps, record)
+            res = integrate_span(self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                                 sig, sign, thr, level, t_end, self.step_index, opt.rtol,
+                                 self.atol, self.scale, self.max_step, opt.dt_out,
+                                 opt.max_steps, self.record, *self.rec, self.y_fail)
         except RuntimeError as exc:  # raised inside the compiled code (no time known there)
-            raise SimulationError(str(exc), float("nan"), None) from exc
-        (status, t, y, t0s, t1s, ends, y0s, y1s, nrec, rec_t, rec_y, rec_o, rec_d, rec_s,
-         self.n_steps, self.n_events, self.history_rows) = res
+            raise SimulationError(str(exc), self.t, self.y) from exc
+        status, hit, self.ht, self.hw = res[:4]
+        self.rec = res[4:]
         if status != OK:
             reason = REASONS[int(status)]
             if status == E_MAXSTEPS:
-                reason = f"more than {options.max_steps} integration steps"
-            raise SimulationError(reason, float(t), y)
-        self.t = float(t)
-        self.y = np.array(y)
-        self.steps = [StepRecord(i, s.name, s.phase, float(t0s[i]), float(t1s[i]),
-                                 _ENDED[int(ends[i])], y0s[i].copy(), y1s[i].copy())
-                      for i, s in enumerate(steps)]
-        self.rows_t = rec_t[:nrec]
-        self.rows_y = rec_y[:nrec]
-        self.rows_o = rec_o[:nrec]
-        self.rows_d = rec_d[:nrec]
-        self.rows_step = rec_s[:nrec]
+                reason = f"more than {opt.max_steps} integration steps"
+            raise SimulationError(reason, float(self.sv[S_TFAIL]), self.y_fail.copy())
+        return bool(hit)
 
 
 numba_config.CACHE_DIR = _numba_cache_dir  # leave numba's setting as it was
@@ -662,14 +689,14 @@ _COMPILED_ONCE = False
 
 
 def _cached() -> bool:
-    """Whether the cache holds a compiled ``run_compiled`` for this source."""
-    return CACHE_DIR.is_dir() and any(CACHE_DIR.rglob("engine.run_compiled-*.nbi"))
+    """Whether the cache holds a compiled ``integrate_span`` for this source."""
+    return CACHE_DIR.is_dir() and any(CACHE_DIR.rglob("engine.integrate_span-*.nbi"))
 
 
 def _announce_compile() -> None:
     """Say on stderr, once, that the engine is being compiled when no cache exists yet."""
     global _COMPILED_ONCE
-    if not _COMPILED_ONCE and not getattr(run_compiled, "signatures", True) and not _cached():
+    if not _COMPILED_ONCE and not getattr(integrate_span, "signatures", True) and not _cached():
         print("pneusim: compiling the simulation engine (once; later runs load it from the "
               "cache) ...", file=sys.stderr, flush=True)
     _COMPILED_ONCE = True

@@ -168,6 +168,38 @@ def initial_mode(x: float, v: float, F_net: float, x_lo: float, x_hi: float, F_s
 
 
 @jitable
+def restart_mode(mode: int, s: float, v: float, F_net: float, F_stick: float, F_slip: float,
+                 dV: float) -> tuple[int, float, float]:
+    """The mode of a moving body made consistent with new forces at a restart: ``(mode, s, v)``.
+
+    A command that changes at a restart (a controller's sample, a new step) changes
+    ``F_net`` at once, so a switch whose event function was below zero just before can be
+    past zero just after, with no crossing to detect. This applies it directly:
+
+    - ``BAND`` with ``s F_net < F_stick``: the force no longer breaks it away; it sticks
+      (``v := 0``, as event 2 would);
+    - ``BAND`` with ``s v >= dV`` (at or past the band edge it accelerates towards): it
+      slides (event 0 or 1);
+    - ``SLIP`` with ``|v| < dV``, or at ``|v| = dV`` and slowing (``(F_net - F_slip sign v)
+      sign v < 0``): event 0's switch, to ``HELD`` (``v := 0``) or back into the band.
+
+    Any other mode is returned unchanged.
+    """
+    if mode == BAND:
+        if s * F_net < F_stick:
+            return HELD, s, 0.0
+        if s * v >= dV:
+            return SLIP, s, v
+    elif mode == SLIP:
+        sv = 1.0 if v >= 0.0 else -1.0
+        if abs(v) < dV or (abs(v) == dV and (F_net - F_slip * sv) * sv < 0.0):
+            if abs(F_net) <= F_stick:
+                return HELD, s, 0.0
+            return BAND, (1.0 if F_net > 0.0 else -1.0), v
+    return mode, s, v
+
+
+@jitable
 def settle(mode: int, s: float, x: float, F_net: float, x_lo: float, x_hi: float,
            F_stick: float) -> tuple[int, float]:
     """Mode of a held body that must break away at once (``|F_net| > F_stick``, free side)."""

@@ -199,3 +199,47 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
         "bridging"
     )
     _save(fig, path)
+
+
+def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | None = None,
+                   best: dict[str, Any] | None = None, rich: Any = None,
+                   metric: str = "cycle_time_s") -> None:
+    """Plot air saved [%] against time [s] over the switch point, to a PNG at ``path``.
+
+    ``curve`` is a table of :func:`pneusim.optimise.trade_off` (or the ``curve`` of an
+    optimisation): its points joined in order of switch value, each labelled with it. With
+    ``limit`` the time limit is a vertical line and the infeasible side is shaded; ``best``
+    marks the optimum; ``rich`` (a :func:`pneusim.optimise.frontier` table) adds the richer
+    family's points and its Pareto frontier beside the simple curve.
+    """
+    fig = _figure(8.5, 5.5)
+    ax = fig.add_subplot()
+    ok = curve[curve["completed"].astype(bool)].sort_values("switch")
+    if rich is not None:
+        rr = rich[rich["completed"].astype(bool)]
+        ax.scatter(rr[metric], rr["saving_percent"], s=9, color="0.65",
+                   label="richer family (sampled)")
+        front = rr[rr["pareto"].astype(bool)].sort_values(metric)
+        ax.step(front[metric], front["saving_percent"], where="post", color=BRIDGING_COLOR,
+                lw=1.8, label="richer family: frontier")
+    rule = ok["rule"].iloc[0] if len(ok) else ""
+    ax.plot(ok[metric], ok["saving_percent"], "o-", color=PLAIN_COLOR, ms=4,
+            label=f"{rule} switch point")
+    unit = {"position": "", "time": " s", "pressure": " Pa", "speed": " m/s"}.get(rule, "")
+    step = max(1, len(ok) // 8)
+    for _, row in ok.iloc[::step].iterrows():
+        ax.annotate(f"{row['switch']:.3g}{unit}", xy=(row[metric], row["saving_percent"]),
+                    xytext=(4, -10), textcoords="offset points", fontsize=7,
+                    color=PLAIN_COLOR)
+    if limit is not None:
+        ax.axvline(limit, color="k", lw=1.0, ls="--")
+        ax.axvspan(limit, ax.get_xlim()[1], color="0.9", zorder=0, label="over the limit")
+    if best is not None:
+        ax.plot([best[metric]], [best["saving_percent"]], "*", ms=16, color="tab:red",
+                label=f"best: {best['label']}, {best['saving_percent']:.1f} %")
+    ax.set_xlabel(f"{metric.replace('_s', '').replace('_', ' ')} [s]")
+    ax.set_ylabel("supply air saved [%]")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title("air saved against time, over the bridging switch point")
+    _save(fig, path)

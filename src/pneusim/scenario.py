@@ -26,6 +26,7 @@ import math
 import numbers
 import re
 from dataclasses import dataclass, field
+from typing import Any
 
 from .params import System
 
@@ -131,7 +132,11 @@ class Condition:
 
 @dataclass(frozen=True)
 class Step:
-    """One step of a work cycle: commands, then a way to end."""
+    """One step of a work cycle: commands, then a way to end.
+
+    The commands are ``valve`` and ``bridge``, set as the step begins, or a ``controller``
+    (:class:`pneusim.Controller`) that sets them at its samples throughout the step.
+    """
 
     name: str
     phase: str = "other"
@@ -140,9 +145,19 @@ class Step:
     duration: float | None = None
     until: Condition | None = None
     timeout: float = 10.0
+    controller: Any = None
 
     def __post_init__(self) -> None:
         what = f"step {self.name!r}"
+        if self.controller is not None:
+            from .control import check_controller
+
+            check_controller(self.controller, what)
+            if self.valve is not None or self.bridge is not None:
+                raise ScenarioError(
+                    f"{what}: a step with a controller takes its commands from it; leave "
+                    "valve and bridge unset"
+                )
         if not isinstance(self.name, str) or not self.name:
             raise ScenarioError(f"step name {self.name!r}: must be a non-empty string")
         if self.phase not in PHASES:

@@ -21,12 +21,15 @@ and the state.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from . import bridging_valve, friction
 from . import system as sysm
+from .control import Measurement, read_command
 from .params import Component, System, param
 from .scenario import Condition, Scenario, Step
 from .system import (
@@ -181,6 +184,8 @@ class _Run:
         self.steps: list[StepRecord] = []
         self.n_events = 0
         self.cond: tuple[int, float, float] | None = None
+        self.level = False
+        self.samples: list[Sample] = []
 
     # --- model calls -----------------------------------------------------------------
     def _hist(self) -> tuple[np.ndarray, np.ndarray, int]:
@@ -345,8 +350,11 @@ class _Run:
                     self.n_events += 1
                     if ie == 2 * friction.N_EVENTS:
                         return "condition"
+                    g_pre = self.condition_value(self.y)
                     self.apply_body_event(int(ie), self.y)
                     self.settle(self.y)
+                    if condition_jumped(g_pre, self.condition_value(self.y), self.level):
+                        return "condition"
                     break
                 self.record_span(t_old, t_new, dense)
                 self.store_waves(t_new, y_new)
@@ -379,51 +387,137 @@ class _Run:
                 best_t, best_i = te, int(i)
         return best_t, best_i
 
-    def run(self) -> None:
-        k = self.k
-        self.record(0.0, self.y)
-        for index, step in enumerate(self.scenario.steps):
-            self.step_index = index
-            self.begin_step(step)
-            y_start = self.y.copy()
-            t_start = self.t
-            ended_by = "duration"
-            if step.until is not None:
-                self.cond = compile_condition(step.until, self.system)
-                if step.until.op in (">=", "<=") and self.condition_value(self.y) >= 0.0:
-                    ended_by = "condition"
-                else:
-                    how = self.integrate_to(t_start + step.timeout)
-                    ended_by = "condition" if how == "condition" else "timeout"
-                self.cond = None
-            else:
-                self.integrate_to(t_start + step.duration)  # type: ignore[operator]
-            if not self.rows_t or self.rows_t[-1] < self.t:
-                self.record(self.t, self.y)
-            self.steps.append(StepRecord(index, step.name, step.phase, t_start, self.t,
-                                         ended_by, y_start, self.y.copy()))
-        del k
+    # --- the interface the scenario driver uses (see :func:`drive`) ---------------------
+    def command(self, u: float, bridge: int) -> None:
+        """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
+        sysm.set_commands(self.t, self.y, self.d, self.k, u, bridge)
 
-    def begin_step(self, step: Step) -> None:
-        d = self.d
-        if step.valve is not None:
-            d[D_U] = step.valve
-        if step.bridge is not None:
-            b_now = sysm.bridge_opening(self.t, d, self.k)
-            d[D_BSTART] = b_now
-            d[D_TCMD] = self.t
-            d[D_BCMD] = 1.0 if step.bridge else 0.0
-        self.settle(self.y)
+    def advance(self, t_end: float, cond: tuple[int, float, float] | None,
+                level: bool = False) -> bool:
+        """Integrate to ``t_end`` or the condition; whether the condition ended it.
+
+        ``level``: the condition holds whenever its value is >= 0 (``>=``, ``<=``), not
+        only when it crosses zero.
+        """
+        self.cond = cond
+        self.level = level
+        try:
+            return self.integrate_to(t_end) == "condition"
+        finally:
+            self.cond = None
+
+    def record_point(self) -> None:
+        """Record the present point unless it is recorded already."""
+        if not self.rows_t or self.rows_t[-1] < self.t:
+            self.record(self.t, self.y)
+
+    def run(self) -> None:
+        drive(self, self.system, self.scenario)
 
 
 SIGNAL_INDEX = sysm.SIGNAL_INDEX
 signal_value = sysm.signal_value
 
 
+def condition_jumped(g_before: float, g_after: float, level: bool) -> bool:
+    """Whether a switch of mode (a stop, sticking) made the step's condition come true.
+
+    A mode switch can move a signal in a jump (the velocity to zero at a stop): a level
+    condition holds if its value is now >= 0, a crossing one if the jump crossed zero.
+    """
+    return g_after >= 0.0 and (level or g_before < 0.0)
+
+
 def compile_condition(cond: Condition, system: System) -> tuple[int, float, float]:
     """``(signal index, sign, threshold)``: the event function is ``sign (s - threshold)``."""
     sign = 1.0 if cond.op in (">=", "rises_above") else -1.0
     return SIGNAL_INDEX[cond.signal], sign, cond.threshold(system)
+
+
+class Sample(NamedTuple):
+    """One controller sample: the measurement and the command applied until the next."""
+
+    t: float
+    step: int
+    x: float
+    v: float
+    P1: float
+    P2: float
+    u: float
+    bridge: float
+
+
+def measure(run: Any, t_step: float) -> Measurement:
+    """What a controller reads in the run's present state."""
+    y, d, k = run.y, run.d, run.k
+    P1, _, P2, _, _, _ = sysm.chamber_states(y, k)
+    held = int(d[D_PMODE]) in (friction.HELD, friction.LOCKED)
+    return Measurement(float(run.t), float(t_step), float(y[I_X]),
+                       0.0 if held else float(y[I_V]), float(P1), float(P2))
+
+
+def _run_controller(run: Any, step: Step, index: int, t_end: float,
+                    cond: tuple[int, float, float] | None, level: bool) -> bool:
+    """Sample ``step.controller`` from now to ``t_end`` or the condition (zero-order hold)."""
+    ctrl = step.controller
+    what = f"step {step.name!r}: controller {getattr(ctrl, 'name', type(ctrl).__name__)!r}"
+    ctrl.reset(run.system)
+    t0 = run.t
+    ts = float(ctrl.sample_time)
+    n = 0
+    while True:
+        t_sample = t0 + n * ts
+        if t_end - t_sample <= 1e-12 * max(1.0, abs(t_end)):
+            return False
+        m = measure(run, t_sample - t0)
+        try:
+            out = ctrl.update(m)
+        except Exception as exc:
+            exc.add_note(f"raised by the {what} at t = {run.t:.6g} s")
+            raise
+        u, bridge = read_command(out, run.t, what)
+        run.command(u, bridge)
+        run.samples.append(Sample(m.t, index, m.x, m.v, m.P1, m.P2,
+                                  float(run.d[D_U]), float(run.d[D_BCMD])))
+        n += 1
+        if run.advance(min(t0 + n * ts, t_end), cond, level):
+            return True
+
+
+def drive(run: Any, system: System, scenario: Scenario) -> None:
+    """Run the steps of ``scenario`` on an engine's run object.
+
+    The run provides ``t``, ``y``, ``d``, ``k``, ``step_index``, ``steps``, ``samples`` and
+    the methods ``command(u, bridge)``, ``advance(t_end, condition) -> bool`` and
+    ``record_point()``. The step logic (commands, conditions, timeouts, controllers) is
+    written here once for both engines.
+    """
+    run.record_point()
+    for index, step in enumerate(scenario.steps):
+        run.step_index = index
+        if step.controller is None:
+            run.command(math.nan if step.valve is None else step.valve,
+                        -1 if step.bridge is None else int(step.bridge))
+        y_start = run.y.copy()
+        t_start = run.t
+        cond = None
+        if step.until is not None:
+            cond = compile_condition(step.until, system)
+            t_end = t_start + step.timeout
+        else:
+            t_end = t_start + step.duration  # type: ignore[operator]
+        level = step.until is not None and step.until.op in (">=", "<=")
+        if cond is not None and level and \
+                cond[1] * (signal_value(cond[0], run.y, run.d, run.k) - cond[2]) >= 0.0:
+            hit = True
+        elif step.controller is not None:
+            hit = _run_controller(run, step, index, t_end, cond, level)
+        else:
+            hit = run.advance(t_end, cond, level)
+        ended_by = "duration" if cond is None else ("condition" if hit else "timeout")
+        run.record_point()
+        run.steps.append(StepRecord(index, step.name, step.phase, t_start, run.t, ended_by,
+                                    y_start, run.y.copy()))
 
 
 def integrate_scenario(system: System, scenario: Scenario, options: SolverOptions) -> _Run:

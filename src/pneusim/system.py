@@ -460,14 +460,52 @@ def signal_value(signal: int, y: np.ndarray, d: np.ndarray, k: Constants) -> flo
 
 
 @jitable
+def set_commands(t: float, y: np.ndarray, d: np.ndarray, k: Constants, u: float,
+                 bridge: int) -> None:
+    """Set the valve command ``u`` (NaN: keep) and the bridge (-1 keep, 0 close, 1 open).
+
+    A bridge command that repeats the last one changes nothing; a new one starts the
+    opening ramp from the present opening. Held bodies then break away where the new
+    forces say so.
+    """
+    if not math.isnan(u):
+        d[D_U] = u
+    if bridge >= 0 and float(bridge) != d[D_BCMD]:
+        b_now = bridge_opening(t, d, k)
+        d[D_BSTART] = b_now
+        d[D_TCMD] = t
+        d[D_BCMD] = float(bridge)
+    settle_modes(y, d, k)
+
+
+@jitable
 def settle_modes(y: np.ndarray, d: np.ndarray, k: Constants) -> None:
-    """Let held bodies (piston, spool) break away at once where the forces say so."""
+    """Make the bodies' modes consistent with the present forces (at every restart).
+
+    Moving bodies switch where the new forces say so (:func:`friction.restart_mode`); held
+    bodies (piston, spool) break away at once where the forces exceed sticking
+    (:func:`friction.settle`).
+    """
+    mode = int(d[D_PMODE])
+    if mode == friction.BAND or mode == friction.SLIP:
+        F = net_piston_force(y, y[I_V], k)
+        mode, s, y[I_V] = friction.restart_mode(mode, d[D_PS], y[I_V], F, k.F_stick,
+                                                k.F_slip, k.dV)
+        d[D_PMODE] = mode
+        d[D_PS] = s
     if int(d[D_PMODE]) == friction.HELD:
         F = net_piston_force(y, 0.0, k)
         mode, s = friction.settle(friction.HELD, d[D_PS], y[I_X], F, -0.5 * k.L, 0.5 * k.L,
                                   k.F_stick)
         d[D_PMODE] = mode
         d[D_PS] = s
+    smode = int(d[D_SMODE])
+    if smode == friction.BAND or smode == friction.SLIP:
+        F = control_valve.spool_force(y[I_XS], y[I_VS], d[D_U], k.k_s, k.c_s, k.K_f)
+        smode, s, y[I_VS] = friction.restart_mode(smode, d[D_SS], y[I_VS], F, k.F_fs, k.F_fs,
+                                                  k.dV_s)
+        d[D_SMODE] = smode
+        d[D_SS] = s
     if int(d[D_SMODE]) == friction.HELD:
         F = control_valve.spool_force(y[I_XS], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
         mode, s = friction.settle(friction.HELD, d[D_SS], y[I_XS], F, -k.x_s_max, k.x_s_max,

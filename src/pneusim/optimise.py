@@ -1,0 +1,284 @@
+"""The design question: which bridging strategy saves the most air within a time limit.
+
+:func:`trade_off` runs a strategy over a range of switch points and tabulates air saved
+against cycle time. :func:`optimise_switch` finds the switch point that saves the most air
+while a time figure (``cycle_time_s`` by default, or ``extension_time_s``) meets a limit:
+a grid of switch points, then a bracketing refinement (scipy's ``brentq``) of every place
+where the limit is crossed, then a bounded local search (``minimize_scalar``) around the
+best point found, all within a budget of runs and of wall time. The answer is the best
+feasible point of everything it ran, so no point of the curve it returns that meets the
+limit saves more.
+
+:func:`frontier` goes past a single switch point: it samples a richer family of strategies
+(every switch rule, a partly open valve during or after the bridging phase, bridging before
+the retraction too) by a scrambled Sobol sequence (scipy.stats.qmc), and returns every
+point with its Pareto flag (no other point is both faster and more frugal).
+
+Every run uses the compiled engine in parallel threads (:func:`pneusim.batch.run_scenarios`);
+the saving of each point is against the same cycle without bridging.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .batch import run_scenarios
+from .params import ParameterError, System
+from .scenario import ScenarioError
+from .solver import SolverOptions
+from .strategies import RULES, Strategy, plain_cycle
+
+METRICS = ("cycle_time_s", "extension_time_s", "retraction_time_s")
+
+FAMILY_RANGES: dict[str, tuple[float, float]] = {
+    "position": (0.02, 1.0),
+    "time": (0.005, 0.5),
+    "pressure": (0.05e5, 5.0e5),
+    "speed": (0.05, 1.5),
+}
+"""Ranges of the switch value per rule sampled by :func:`frontier` (units of each rule)."""
+
+
+def _points(strategies: list[Strategy], system: System, options: SolverOptions,
+            baseline: dict[str, Any], workers: int | None) -> pd.DataFrame:
+    """Run strategies; one row each with the strategy's fields, figures and saving."""
+    L = system.cylinder.L
+    table = run_scenarios([s.scenario(L) for s in strategies], system, options,
+                          workers=workers)
+    rows = []
+    for s, (_, r) in zip(strategies, table.iterrows(), strict=True):
+        row: dict[str, Any] = {"rule": s.rule, "switch": s.switch,
+                               "valve_during": s.valve_during, "valve_after": s.valve_after,
+                               "retract_bridge": s.retract_bridge, "label": s.label(),
+                               "status": r["status"]}
+        if r["status"] == "ok":
+            for key in ("cycle_time_s", "extension_time_s", "retraction_time_s",
+                        "supply_air_kg", "supply_air_nl", "bridge_air_kg"):
+                row[key] = r[key]
+            row["completed"] = not r["timed_out_steps"] or \
+                set(r["timed_out_steps"]) <= {"bridge"}
+            m0 = baseline["supply_air_kg"]
+            row["saving_percent"] = 100.0 * (m0 - r["supply_air_kg"]) / m0
+        else:
+            row["completed"] = False
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def baseline_run(system: System | None = None, options: SolverOptions | None = None,
+                 dwell: float = 0.5) -> dict[str, Any]:
+    """The summary of the work cycle without bridging."""
+    system = System() if system is None else system
+    table = run_scenarios([plain_cycle(dwell)], system, options, workers=1)
+    row = table.iloc[0]
+    if row["status"] != "ok":
+        raise ScenarioError(f"the cycle without bridging failed: {row['status']}")
+    return dict(row)
+
+
+def trade_off(system: System | None = None, base: Strategy | None = None,
+              switches: Any = None, options: SolverOptions | None = None,
+              workers: int | None = None) -> pd.DataFrame:
+    """Air saved against time over the switch points of one strategy.
+
+    ``switches`` defaults to 21 points over the rule's range. Returns one row per point:
+    the strategy, ``cycle_time_s``, ``extension_time_s``, ``supply_air_kg``,
+    ``saving_percent``, ``completed`` (every stroke reached its end).
+    """
+    system = System() if system is None else system
+    base = Strategy() if base is None else base
+    options = SolverOptions() if options is None else options
+    if switches is None:
+        lo, hi = FAMILY_RANGES[base.rule]
+        switches = np.linspace(lo, hi, 21)
+    baseline = baseline_run(system, options, base.dwell)
+    strategies = [replace(base, switch=float(s)) for s in switches]
+    return _points(strategies, system, options, baseline, workers)
+
+
+@dataclass
+class Optimum:
+    """The answer of :func:`optimise_switch` and everything it ran."""
+
+    best: dict[str, Any] | None
+    """The best feasible point (None when no switch point meets the limit)."""
+    curve: pd.DataFrame
+    """Every point run, sorted by switch value, with a ``feasible`` column."""
+    baseline: dict[str, Any]
+    limit: float
+    metric: str
+    runs: int
+    seconds: float
+
+
+def optimise_switch(limit: float, system: System | None = None, base: Strategy | None = None,
+                    metric: str = "cycle_time_s", *, bounds: tuple[float, float] | None = None,
+                    n_grid: int = 11, max_runs: int = 40, max_seconds: float = 120.0,
+                    xtol: float | None = None, options: SolverOptions | None = None,
+                    workers: int | None = None) -> Optimum:
+    """The switch point of ``base``'s rule that saves most air with ``metric <= limit``.
+
+    ``bounds`` defaults to the rule's range (:data:`FAMILY_RANGES`); ``xtol`` (default a
+    thousandth of the range) is how closely a limit crossing is located. At most
+    ``max_runs`` simulations and about ``max_seconds`` of wall time are spent.
+    """
+    from scipy import optimize
+
+    system = System() if system is None else system
+    base = Strategy() if base is None else base
+    options = SolverOptions() if options is None else options
+    if metric not in METRICS:
+        raise ParameterError(f"metric {metric!r}: expected one of {', '.join(METRICS)}")
+    if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 0):
+        raise ParameterError(f"limit = {limit!r}: must be a time > 0 s")
+    lo, hi = FAMILY_RANGES[base.rule] if bounds is None else bounds
+    if not lo < hi:
+        raise ParameterError(f"bounds = ({lo!r}, {hi!r}): expected low < high")
+    if not 3 <= n_grid <= max_runs:
+        raise ParameterError(f"n_grid = {n_grid}: expected 3 <= n_grid <= max_runs "
+                             f"({max_runs})")
+    xtol = 1e-3 * (hi - lo) if xtol is None else xtol
+    t0 = time.perf_counter()
+    baseline = baseline_run(system, options, base.dwell)
+    done: dict[float, dict[str, Any]] = {}
+
+    def run(values: list[float]) -> None:
+        new = [v for v in values if v not in done]
+        if not new:
+            return
+        rows = _points([replace(base, switch=v) for v in new], system, options, baseline,
+                       workers)
+        for v, (_, row) in zip(new, rows.iterrows(), strict=True):
+            done[v] = dict(row)
+
+    def feasible(row: dict[str, Any]) -> bool:
+        return bool(row["completed"]) and row.get(metric) is not None \
+            and np.isfinite(row[metric]) and row[metric] <= limit
+
+    def budget() -> bool:
+        return len(done) < max_runs and time.perf_counter() - t0 < max_seconds
+
+    class _BudgetSpentError(Exception):
+        pass
+
+    def excess(v: float) -> float:
+        if v not in done:
+            if not budget():
+                raise _BudgetSpentError
+            run([v])
+        row = done[v]
+        return (row[metric] - limit) if row["completed"] else math.inf
+
+    run([float(v) for v in np.linspace(lo, hi, n_grid)])
+    # Refine every crossing of the limit between neighbouring grid points.
+    grid = sorted(done)
+    for a, b in zip(grid[:-1], grid[1:], strict=True):
+        fa, fb = feasible(done[a]), feasible(done[b])
+        if fa == fb or not budget():
+            continue
+        ga, gb = excess(a), excess(b)
+        if not (np.isfinite(ga) and np.isfinite(gb)):
+            continue
+        try:
+            optimize.brentq(excess, a, b, xtol=xtol, maxiter=50)
+        except (_BudgetSpentError, ValueError, RuntimeError):
+            pass
+    # A bounded local search around the best feasible point, if it is interior.
+    pts = sorted(done)
+    ok = [v for v in pts if feasible(done[v])]
+    if ok and budget():
+        v_best = max(ok, key=lambda v: done[v]["saving_percent"])
+        i = pts.index(v_best)
+        if 0 < i < len(pts) - 1 and feasible(done[pts[i - 1]]) and feasible(done[pts[i + 1]]):
+            def neg(v: float) -> float:
+                g = excess(v)
+                return -done[v]["saving_percent"] + (1e3 * g if g > 0 else 0.0)
+            try:
+                optimize.minimize_scalar(neg, bounds=(pts[i - 1], pts[i + 1]),
+                                         method="bounded",
+                                         options={"xatol": xtol, "maxiter": 20})
+            except _BudgetSpentError:
+                pass
+    curve = pd.DataFrame([done[v] for v in sorted(done)])
+    curve["feasible"] = [feasible(done[v]) for v in sorted(done)]
+    fe = curve[curve["feasible"]]
+    best = dict(fe.loc[fe["saving_percent"].idxmax()]) if len(fe) else None
+    return Optimum(best, curve, baseline, float(limit), metric, len(done),
+                   time.perf_counter() - t0)
+
+
+def pareto(points: pd.DataFrame, time_col: str = "cycle_time_s",
+           gain_col: str = "saving_percent") -> np.ndarray:
+    """Mask of the points no other point beats on both (less time, more saving)."""
+    t = points[time_col].to_numpy(dtype=float)
+    g = points[gain_col].to_numpy(dtype=float)
+    order = np.lexsort((-g, t))
+    mask = np.zeros(len(points), dtype=bool)
+    best = -math.inf
+    for i in order:
+        if np.isfinite(t[i]) and g[i] > best:
+            mask[i] = True
+            best = g[i]
+    return mask
+
+
+def frontier(system: System | None = None, n_per_rule: int = 32, *, rules: tuple[str, ...] = RULES,
+             valve_during: tuple[float, float] = (0.0, 0.3),
+             valve_after: tuple[float, float] = (0.5, 1.0),
+             retract_bridge: tuple[float, float] = (0.0, 0.15), seed: int = 0,
+             options: SolverOptions | None = None, workers: int | None = None) -> pd.DataFrame:
+    """Sample the richer family of strategies; every point with its ``pareto`` flag.
+
+    For each rule, ``n_per_rule`` points of a scrambled Sobol sequence over (switch value,
+    valve during, valve after, bridging time before the retraction) within the given
+    ranges; a fixed ``seed`` makes the sample repeatable.
+    """
+    from scipy.stats import qmc
+
+    system = System() if system is None else system
+    options = SolverOptions() if options is None else options
+    for r in rules:
+        if r not in RULES:
+            raise ParameterError(f"rule {r!r}: expected one of {', '.join(RULES)}")
+    baseline = baseline_run(system, options)
+    strategies: list[Strategy] = []
+    for j, rule in enumerate(rules):
+        u = qmc.Sobol(4, scramble=True, seed=seed + j).random(n_per_rule)
+        lo, hi = FAMILY_RANGES[rule]
+        for a, b, c, d in u:
+            strategies.append(Strategy(
+                rule, lo + a * (hi - lo),
+                valve_during=valve_during[0] + b * (valve_during[1] - valve_during[0]),
+                valve_after=valve_after[0] + c * (valve_after[1] - valve_after[0]),
+                retract_bridge=retract_bridge[0] + d * (retract_bridge[1] - retract_bridge[0])))
+    points = _points(strategies, system, options, baseline, workers)
+    ok = points["completed"].astype(bool)
+    mask = np.zeros(len(points), dtype=bool)
+    mask[np.nonzero(ok.to_numpy())[0]] = pareto(points[ok])
+    points["pareto"] = mask
+    return points
+
+
+def frontier_gain(simple: pd.DataFrame, rich: pd.DataFrame,
+                  time_col: str = "cycle_time_s") -> pd.DataFrame:
+    """At each cycle time of the simple curve: the best saving of each family within it.
+
+    Returns ``cycle_time_s``, ``simple_saving_percent``, ``rich_saving_percent`` and
+    ``gain_points`` (percentage points the richer family adds at that time or less).
+    """
+    s = simple[simple["completed"].astype(bool)].sort_values(time_col)
+    r = rich[rich["completed"].astype(bool)]
+    rows = []
+    for tc in s[time_col]:
+        best_s = s.loc[s[time_col] <= tc, "saving_percent"].max()
+        within = r.loc[r[time_col] <= tc, "saving_percent"]
+        best_r = max(best_s, within.max()) if len(within) else best_s
+        rows.append({time_col: tc, "simple_saving_percent": best_s,
+                     "rich_saving_percent": best_r, "gain_points": best_r - best_s})
+    return pd.DataFrame(rows)

@@ -1,0 +1,124 @@
+"""Bridging strategies for the open-loop work cycle: when to open the bridge, when to stop.
+
+A strategy turns the reference work cycle (extend, dwell, retract, dwell) into a scenario
+with a bridging phase: the 5/3 valve is set to ``valve_during`` (0: centred, closed) and the
+bridge opened, so that the chamber about to be emptied fills the other; then the bridge
+closes and the valve drives the rest of the stroke at ``valve_after`` (1: fully open).
+The bridging phase of the extension ends by its switch rule:
+
+===========  ========================================================  =================
+rule         the bridge closes when                                    ``switch``, unit
+===========  ========================================================  =================
+position     the piston has covered ``switch`` of the stroke           fraction, -
+time         ``switch`` seconds have passed                            s
+pressure     ``|P1 - P2|`` has fallen to ``switch``                    Pa
+speed        the speed, after rising above it, falls below ``switch``  m/s
+===========  ========================================================  =================
+
+Every bridging phase also ends at ``timeout`` (s), so a rule that never fires (the piston
+stalls short of the switch position) cannot hang the cycle; the stroke then completes on
+the valve. With ``retract_bridge`` seconds > 0 the retraction begins with a bridging phase
+too: the piston rests against its stop while chamber 1's air fills chamber 2 (the net
+force of equal pressures still extends, since ``A1 > A2``), then the valve retracts.
+
+The saving is measured against :func:`pneusim.reference_task` without bridging (see
+:func:`pneusim.analysis.compare`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .scenario import STROKE_END, Initial, Scenario, ScenarioError, Step
+
+RULES = ("position", "time", "pressure", "speed")
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """A bridging strategy for the work cycle (see the module's text for each field)."""
+
+    rule: str = "position"
+    switch: float = 0.5
+    valve_during: float = 0.0
+    valve_after: float = 1.0
+    retract_bridge: float = 0.0
+    timeout: float = 5.0
+    dwell: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.rule not in RULES:
+            raise ScenarioError(f"strategy rule {self.rule!r}: expected one of "
+                                f"{', '.join(RULES)}")
+        for name in ("switch", "valve_during", "valve_after", "retract_bridge", "timeout",
+                     "dwell"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise ScenarioError(f"strategy {name} = {value!r}: must be a finite number")
+            object.__setattr__(self, name, float(value))
+        if self.rule == "position" and not 0.0 < self.switch <= 1.0:
+            raise ScenarioError(f"strategy switch = {self.switch:g}: the position rule takes "
+                                "a fraction of the stroke in (0, 1]")
+        if self.rule != "position" and not self.switch > 0.0:
+            raise ScenarioError(f"strategy switch = {self.switch:g}: must be > 0 for the "
+                                f"{self.rule} rule")
+        if not 0.0 <= self.valve_during <= 1.0:
+            raise ScenarioError(f"strategy valve_during = {self.valve_during:g}: must lie "
+                                "in [0, 1]")
+        if not 0.0 < self.valve_after <= 1.0:
+            raise ScenarioError(f"strategy valve_after = {self.valve_after:g}: must lie in "
+                                "(0, 1]")
+        if self.retract_bridge < 0.0:
+            raise ScenarioError(f"strategy retract_bridge = {self.retract_bridge:g} s: must "
+                                "be >= 0")
+        if not self.timeout > 0.0 or self.dwell < 0.0:
+            raise ScenarioError("strategy timeout must be > 0 s and dwell >= 0 s")
+
+    def until(self, L: float) -> tuple[str | None, float | None]:
+        """The bridging phase's ``(condition, duration)`` for a stroke of ``L`` m."""
+        if self.rule == "position":
+            return f"x >= {-0.5 * L + self.switch * L!r}", None
+        if self.rule == "time":
+            return None, self.switch
+        if self.rule == "pressure":
+            return f"dP >= {-self.switch!r}", None
+        return f"speed falls_below {self.switch!r}", None
+
+    def label(self) -> str:
+        """A short human-readable description."""
+        unit = {"position": "of stroke", "time": "s", "pressure": "Pa", "speed": "m/s"}
+        text = f"{self.rule} {self.switch:g} {unit[self.rule]}"
+        if self.valve_during:
+            text += f", valve {self.valve_during:g} while bridging"
+        if self.valve_after != 1.0:
+            text += f", valve {self.valve_after:g} after"
+        if self.retract_bridge:
+            text += f", bridge {self.retract_bridge * 1e3:g} ms before retracting"
+        return text
+
+    def scenario(self, L: float = 0.2) -> Scenario:
+        """The work cycle with this strategy, for a cylinder of stroke ``L`` (m)."""
+        until, duration = self.until(L)
+        bridge = Step("bridge", "extend", valve=self.valve_during, bridge=True, until=until,
+                      duration=duration, timeout=self.timeout)
+        steps = [bridge,
+                 Step("extend", "extend", valve=self.valve_after, bridge=False,
+                      until=f"x >= extended - {STROKE_END}", timeout=5.0),
+                 Step("dwell-extended", "dwell", duration=self.dwell)]
+        if self.retract_bridge > 0.0:
+            steps.append(Step("bridge-retract", "retract", valve=0.0, bridge=True,
+                              duration=self.retract_bridge))
+        steps += [Step("retract", "retract", valve=-1.0, bridge=False,
+                       until=f"x <= retracted + {STROKE_END}", timeout=5.0),
+                  Step("dwell-retracted", "dwell", duration=self.dwell)]
+        return Scenario(f"bridging-{self.rule}", tuple(steps), Initial(),
+                        description=f"work cycle, bridging by {self.label()}")
+
+
+def plain_cycle(dwell: float = 0.5) -> Scenario:
+    """The same work cycle without bridging (the baseline of every saving)."""
+    from .scenario import reference_task
+
+    return reference_task(False, dwell=dwell)
