@@ -8,28 +8,44 @@ Quick use::
     import pneusim
     result = pneusim.simulate()                  # the reference task
     plain, bridged, saving = pneusim.compare()   # with and without bridging
+
+Controllers (:mod:`pneusim.control`, :mod:`pneusim.controllers`), bridging strategies
+(:mod:`pneusim.strategies`) and the switch-point search (:mod:`pneusim.optimise`) build on
+these.
 """
 
-from .analysis import COLUMNS, Result, compare, simulate
+from .analysis import COLUMNS, Result, compare, simulate, tracking
+from .control import Command, Controller, ControllerError, Measurement
+from .controllers import PID, MinimumJerk, StateFeedback
 from .params import ParameterError, System
 from .scenario import Condition, Initial, Scenario, ScenarioError, Step, reference_task
 from .solver import SimulationError, SolverOptions
+from .strategies import Strategy
 
 __all__ = [
     "COLUMNS",
+    "PID",
+    "Command",
     "Condition",
+    "Controller",
+    "ControllerError",
     "Initial",
+    "Measurement",
+    "MinimumJerk",
     "ParameterError",
     "Result",
     "Scenario",
     "ScenarioError",
     "SimulationError",
     "SolverOptions",
+    "StateFeedback",
     "Step",
+    "Strategy",
     "System",
     "compare",
     "reference_task",
     "simulate",
+    "tracking",
 ]
 
 __version__ = "0.1.0"

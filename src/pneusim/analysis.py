@@ -169,6 +169,41 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
                   run.n_steps, run.n_events, samples)
 
 
+def tracking(result: Result, target: float, band: float = 0.5e-3,
+             step: int | None = None) -> dict[str, Any]:
+    """Figures of a move to a fixed ``target`` position (m) in one step of a run.
+
+    ``step`` (default: the last) selects the step; ``band`` (m) is the settling band.
+    Returns ``final_error_m`` (``|x - target|`` at the step's end), ``overshoot_m`` (how far
+    the piston went past the target, away from where it started, 0 if never),
+    ``settling_time_s`` (from the step's start until the piston stays within the band to
+    the step's end; None if it does not), ``peak_speed_m_s`` and ``supply_air_kg`` of the
+    step.
+    """
+    index = len(result.steps) - 1 if step is None else step
+    rec = result.steps[index]
+    ts = result.timeseries
+    sel = ts[(ts["t"] >= rec.t_start) & (ts["t"] <= rec.t_end)]
+    x = sel["x"].to_numpy()
+    t = sel["t"].to_numpy()
+    x0 = rec.y_start[sysm.I_X]
+    side = 1.0 if target >= x0 else -1.0
+    outside = np.nonzero(np.abs(x - target) > band)[0]
+    if not len(outside):
+        settle: float | None = 0.0
+    elif outside[-1] + 1 < len(t):
+        settle = float(t[outside[-1] + 1] - rec.t_start)
+    else:
+        settle = None
+    return {
+        "final_error_m": abs(float(rec.y_end[sysm.I_X]) - target),
+        "overshoot_m": max(0.0, float(np.max(side * (x - target)))) if len(x) else 0.0,
+        "settling_time_s": settle,
+        "peak_speed_m_s": float(np.max(np.abs(sel["v"].to_numpy()))) if len(x) else 0.0,
+        "supply_air_kg": _supply(rec.y_end) - _supply(rec.y_start),
+    }
+
+
 def longest_duration(scenario: Scenario) -> float:
     """The longest a scenario can last: its durations plus its timeouts, s."""
     return sum(s.duration if s.duration is not None else s.timeout for s in scenario.steps)
@@ -229,7 +264,8 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
         "supply_air_extension_kg": air_ext,
         "supply_air_retraction_kg": air_ret,
         "exhaust_air_kg": m_ex,
-        "bridge_air_kg": abs(float(y_end[sysm.I_MBR])),
+        "bridge_air_kg": sum(abs(float(s.y_end[sysm.I_MBR] - s.y_start[sysm.I_MBR]))
+                             for s in steps),
         "timed_out_steps": [s.name for s in steps if s.ended_by == "timeout"],
     }
 

@@ -228,7 +228,8 @@ def pareto(points: pd.DataFrame, time_col: str = "cycle_time_s",
     return mask
 
 
-def frontier(system: System | None = None, n_per_rule: int = 32, *, rules: tuple[str, ...] = RULES,
+def frontier(system: System | None = None, n_per_rule: int = 32, *,
+             rules: tuple[str, ...] = RULES,
              valve_during: tuple[float, float] = (0.0, 0.3),
              valve_after: tuple[float, float] = (0.5, 1.0),
              retract_bridge: tuple[float, float] = (0.0, 0.15), seed: int = 0,
@@ -249,7 +250,8 @@ def frontier(system: System | None = None, n_per_rule: int = 32, *, rules: tuple
     baseline = baseline_run(system, options)
     strategies: list[Strategy] = []
     for j, rule in enumerate(rules):
-        u = qmc.Sobol(4, scramble=True, seed=seed + j).random(n_per_rule)
+        m = max(0, math.ceil(math.log2(max(1, n_per_rule))))
+        u = qmc.Sobol(4, scramble=True, seed=seed + j).random_base2(m)[:n_per_rule]
         lo, hi = FAMILY_RANGES[rule]
         for a, b, c, d in u:
             strategies.append(Strategy(
