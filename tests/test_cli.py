@@ -374,3 +374,51 @@ def test_unwritable_output_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "cannot write" in err[0] and "No space left" in err[0]
     assert not out.exists()
+
+
+# --- strategies and the optimiser on the command line ------------------------------------
+
+def test_compare_with_a_strategy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cmp"
+    assert main(["compare", "--strategy", "time", "--switch", "0.2", "--retract-bridge",
+                 "0.05", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert 10.0 < summary["saving_percent"] < 30.0
+    assert (out / "compare.png").read_bytes()[:8] == PNG_MAGIC
+    assert "saving:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,match", [
+    (["--strategy", "time"], "needs --switch"),
+    (["--strategy", "position", "--switch", "1.5"], "fraction"),
+    (["--bridging", "reference-bridging", "--switch", "0.3"], "not both"),
+])
+def test_compare_refuses_a_bad_strategy(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                        args: list[str], match: str) -> None:
+    out = tmp_path / "cmp"
+    assert main(["compare", *args, "--out", str(out)]) == 2
+    assert match in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_optimise_meets_the_limit_and_writes_its_files(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "opt"
+    assert main(["optimise", "--limit", "1.45", "--grid", "6", "--max-runs", "15",
+                 "--richer", "2", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["best"]["cycle_time_s"] <= 1.45 and summary["runs"] <= 15
+    text = (out / "trade_off.csv").read_text().splitlines()
+    assert text[0].startswith("rule,switch,") and len(text) - 1 == summary["runs"]
+    assert len((out / "frontier.csv").read_text().splitlines()) == 1 + 4 * 2
+    assert (out / "trade_off.png").read_bytes()[:8] == PNG_MAGIC
+    assert "best within cycle_time_s <= 1.45 s" in capsys.readouterr().out
+
+
+def test_optimise_refuses_bad_limits(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["optimise", "--limit", "-1", "--out", str(tmp_path / "o")]) == 2
+    assert "limit" in capsys.readouterr().err
+    assert main(["optimise", "--limit", "1.4", "--grid", "1",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "n_grid" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

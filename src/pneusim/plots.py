@@ -228,12 +228,26 @@ def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | N
     unit = {"position": "", "time": " s", "pressure": " Pa", "speed": " m/s"}.get(rule, "")
     step = max(1, len(ok) // 8)
     for _, row in ok.iloc[::step].iterrows():
-        ax.annotate(f"{row['switch']:.3g}{unit}", xy=(row[metric], row["saving_percent"]),
+        ax.annotate(f"{row['switch']:.2g}{unit}", xy=(row[metric], row["saving_percent"]),
                     xytext=(4, -10), textcoords="offset points", fontsize=7,
                     color=PLAIN_COLOR)
+    # Frame the simple curve (and the limit); far slower or wasteful samples fall outside.
+    t_lo = float(ok[metric].min()) if len(ok) else 0.0
+    t_hi = float(ok[metric].max()) if len(ok) else 1.0
+    if limit is not None:
+        t_lo, t_hi = min(t_lo, limit), max(t_hi, limit)
+    pad = 0.08 * (t_hi - t_lo) + 1e-3
+    ax.set_xlim(t_lo - pad, t_hi + pad)
+    g_hi = float(ok["saving_percent"].max()) if len(ok) else 1.0
+    if rich is not None:
+        inside = rr[(rr[metric] >= t_lo - pad) & (rr[metric] <= t_hi + pad)]
+        if len(inside):
+            g_hi = max(g_hi, float(inside["saving_percent"].max()))
+    ax.set_ylim(min(0.0, float(ok["saving_percent"].min()) if len(ok) else 0.0) - 2.0,
+                1.1 * g_hi + 1.0)
     if limit is not None:
         ax.axvline(limit, color="k", lw=1.0, ls="--")
-        ax.axvspan(limit, ax.get_xlim()[1], color="0.9", zorder=0, label="over the limit")
+        ax.axvspan(limit, t_hi + pad, color="0.9", zorder=0, label="over the limit")
     if best is not None:
         ax.plot([best[metric]], [best["saving_percent"]], "*", ms=16, color="tab:red",
                 label=f"best: {best['label']}, {best['saving_percent']:.1f} %")
