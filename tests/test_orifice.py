@@ -8,7 +8,14 @@ import math
 
 import pytest
 
-from pneusim.orifice import flow_constants, mass_flow, signed_flow, subsonic_factor
+from pneusim.orifice import (
+    flow_constants,
+    mass_flow,
+    mass_flow_gradient,
+    signed_flow,
+    signed_flow_gradient,
+    subsonic_factor,
+)
 
 KAPPA = 1.4
 R_AIR = 287.0
@@ -161,6 +168,117 @@ def test_signed_flow_antisymmetric_and_uses_upstream_temperature():
     assert rev_hot == pytest.approx(-fwd * math.sqrt(300.0 / 450.0), rel=1e-12)
     # the downstream temperature does not matter
     assert signed_flow(A, cf, 6e5, 300.0, 4.8e5, 200.0, *args) == pytest.approx(fwd, rel=1e-15)
+
+
+
+# -- slopes of eq. (8): mass_flow_gradient, signed_flow_gradient ------------------------------
+
+
+def test_mass_flow_gradient_hand_values():
+    # A = 1e-5 m^2, c_f = 1, P_u = 6 bar, T_u = 300 K: K = c_f A / sqrt(T) = 5.7735027e-7
+    #   K C1 = 2.3335586e-8, K C2 = 9.0166963e-8 (kg/s per Pa)
+    args = (KAPPA, C1, C2, P_CR, B_LAM)
+    Pu = 6.0e5
+    # choked (r = 0.3): m = K C1 P_u, dm/dP_u = K C1 = 0.01400135 / 6e5, dm/dP_d = 0
+    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.3 * Pu, *args)
+    assert m == pytest.approx(0.01400135, rel=1e-6)
+    assert dmu == pytest.approx(2.3335586e-8, rel=1e-7)
+    assert dmd == 0.0
+    # subsonic, r = 0.8: differentiating psi = r^(1/k) (1 - r^((k-1)/k))^(1/2) term by term,
+    #   psi' = r^(1/k - 1) sqrt(1 - a) / k - (k - 1) / (2 k sqrt(1 - a)),  a = r^((k-1)/k)
+    #   a = 0.9382346, sqrt(1 - a) = 0.2485265, r^(1/k - 1) = 0.8^(-2/7) = 1.0658316
+    #   psi' = 1.0658316 * 0.2485265 / 1.4 - 0.4 / (2.8 * 0.2485265)
+    #        = 0.1892053 - 0.5748164 = -0.3856111
+    #   psi(0.8) = 0.2119099;  psi - r psi' = 0.2119099 + 0.8 * 0.3856111 = 0.5203989
+    #   dm/dP_d = K C2 psi' = -3.476938e-8;  dm/dP_u = K C2 (psi - r psi') = 4.692278e-8
+    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.8 * Pu, *args)
+    assert m == pytest.approx(0.0541002 * 0.211910, rel=2e-4)
+    assert dmd == pytest.approx(-3.476938e-8, rel=1e-6)
+    assert dmu == pytest.approx(4.692278e-8, rel=1e-6)
+    # linear region (b_lam = 0.99, r = 0.995): m(b_lam) = 0.00287624 kg/s (see above), and the
+    #   straight line to zero at r = 1 has dm/dP_u = -dm/dP_d = m(b_lam) / (P_u (1 - b_lam))
+    #   = 0.00287624 / (6e5 * 0.01) = 4.79373e-7
+    args_lam = (KAPPA, C1, C2, P_CR, 0.99)
+    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.995 * Pu, *args_lam)
+    assert m == pytest.approx(0.5 * 0.00287624, rel=2e-4)
+    assert dmu == pytest.approx(4.79373e-7, rel=2e-4)
+    assert dmd == -dmu
+    # at equal pressures no flow, and the slopes of the linear region (the side r < 1)
+    m0, dmu0, dmd0 = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, Pu, *args_lam)
+    assert (m0, dmu0, dmd0) == (0.0, dmu, dmd)
+    # no flow: downstream higher, no area, no upstream pressure
+    assert mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 1.01 * Pu, *args) == (0.0, 0.0, 0.0)
+    assert mass_flow_gradient(0.0, 1.0, Pu, 300.0, 0.5 * Pu, *args) == (0.0, 0.0, 0.0)
+    assert mass_flow_gradient(1e-5, 1.0, 0.0, 300.0, 0.0, *args) == (0.0, 0.0, 0.0)
+
+
+def test_subsonic_slope_vanishes_at_the_critical_ratio():
+    # psi'(p_cr) = 0: at a = 2 / (k + 1) the numerator 1 - (k + 1) / 2 a vanishes, so the
+    # slopes meet the choked ones (dm/dP_d = 0, dm/dP_u = K C1) at r = p_cr.
+    args = (KAPPA, C1, C2, P_CR, B_LAM)
+    Pu = 6.0e5
+    _, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, Pu * (P_CR + 1e-9), *args)
+    assert dmd == pytest.approx(0.0, abs=1e-14)
+    assert dmu == pytest.approx(2.3335586e-8, rel=1e-6)
+
+
+REGIONS = [
+    # (P_u, P_d, b_lam): choked, subsonic (several ratios), linear region
+    (6.0e5, 1.0e5, B_LAM),
+    (6.0e5, 3.5e5, B_LAM),
+    (6.0e5, 4.8e5, B_LAM),
+    (6.0e5, 5.9e5, B_LAM),
+    (6.0e5, 5.99e5, B_LAM),
+    (7.0e5, 6.9965e5, B_LAM),
+    (3.0e5, 2.95e5, 0.97),
+]
+
+
+@pytest.mark.parametrize(("Pu", "Pd", "b_lam"), REGIONS)
+def test_mass_flow_gradient_matches_finite_differences(Pu, Pd, b_lam):
+    args = (KAPPA, C1, C2, P_CR, b_lam)
+    A, cf, T = 1.3e-5, 0.62, 310.0
+    m, dmu, dmd = mass_flow_gradient(A, cf, Pu, T, Pd, *args)
+    # the value is mass_flow's, to the last bit
+    assert m == mass_flow(A, cf, Pu, T, Pd, *args)
+    h = 1e-3  # Pa; central differences, O(h^2)
+    fd_u = (mass_flow(A, cf, Pu + h, T, Pd, *args) - mass_flow(A, cf, Pu - h, T, Pd, *args)) / (
+        2 * h)
+    fd_d = (mass_flow(A, cf, Pu, T, Pd + h, *args) - mass_flow(A, cf, Pu, T, Pd - h, *args)) / (
+        2 * h)
+    assert dmu == pytest.approx(fd_u, rel=1e-6)
+    assert dmd == pytest.approx(fd_d, rel=1e-6, abs=1e-18)
+    # eq. (8) is homogeneous of degree one in (P_u, P_d): P_u dm/dP_u + P_d dm/dP_d = m
+    assert Pu * dmu + Pd * dmd == pytest.approx(m, rel=1e-12)
+
+
+@pytest.mark.parametrize(("Pa", "Pb"), [(6.0e5, 4.8e5), (4.8e5, 6.0e5), (2.0e5, 6.0e5),
+                                        (6.0e5, 5.999e5), (5.999e5, 6.0e5)])
+def test_signed_flow_gradient_matches_finite_differences(Pa, Pb):
+    args = (KAPPA, C1, C2, P_CR, B_LAM)
+    A, cf, Ta, Tb = 1e-5, 0.62, 300.0, 450.0
+    q, dqa, dqb = signed_flow_gradient(A, cf, Pa, Ta, Pb, Tb, *args)
+    assert q == signed_flow(A, cf, Pa, Ta, Pb, Tb, *args)
+    h = 1e-3
+    fd_a = (signed_flow(A, cf, Pa + h, Ta, Pb, Tb, *args)
+            - signed_flow(A, cf, Pa - h, Ta, Pb, Tb, *args)) / (2 * h)
+    fd_b = (signed_flow(A, cf, Pa, Ta, Pb + h, Tb, *args)
+            - signed_flow(A, cf, Pa, Ta, Pb - h, Tb, *args)) / (2 * h)
+    assert dqa == pytest.approx(fd_a, rel=1e-6, abs=1e-18)
+    assert dqb == pytest.approx(fd_b, rel=1e-6, abs=1e-18)
+    # more pressure on side a pushes more from a to b
+    assert dqa >= 0.0 >= dqb
+
+
+def test_signed_flow_gradient_reverse_is_the_mirror_image():
+    # b upstream: q(a, b) = -m(b, a), so dq/dP_a = -dm/dP_d and dq/dP_b = -dm/dP_u
+    args = (KAPPA, C1, C2, P_CR, B_LAM)
+    m, dmu, dmd = mass_flow_gradient(1e-5, 0.62, 6e5, 450.0, 4.8e5, *args)
+    assert signed_flow_gradient(1e-5, 0.62, 4.8e5, 300.0, 6e5, 450.0, *args) == (-m, -dmd, -dmu)
+    # equal pressures: no flow, slopes of the flow from a to b (upstream temperature T_a)
+    _, dmu_a, dmd_a = mass_flow_gradient(1e-5, 0.62, 6e5, 300.0, 6e5, *args)
+    assert signed_flow_gradient(1e-5, 0.62, 6e5, 300.0, 6e5, 450.0, *args) == (0.0, dmu_a,
+                                                                                dmd_a)
 
 
 def test_reference_valve_passes_about_700_normal_lpm():

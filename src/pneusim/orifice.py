@@ -99,3 +99,80 @@ def signed_flow(
     if P_a >= P_b:
         return mass_flow(A, c_f, P_a, T_a, P_b, kappa, C1, C2, p_cr, b_lam)
     return -mass_flow(A, c_f, P_b, T_b, P_a, kappa, C1, C2, p_cr, b_lam)
+
+
+@jitable
+def mass_flow_gradient(
+    A: float,
+    c_f: float,
+    P_u: float,
+    T_u: float,
+    P_d: float,
+    kappa: float,
+    C1: float,
+    C2: float,
+    p_cr: float,
+    b_lam: float,
+) -> tuple[float, float, float]:
+    """Eq. (8) and its slopes: ``(m, dm/dP_u, dm/dP_d)`` of :func:`mass_flow`.
+
+    ``m`` is computed exactly as :func:`mass_flow` computes it. With
+    ``K = c_f A / sqrt(T_u)``, ``r = P_d / P_u`` and ``a = r^((kappa-1)/kappa)``:
+
+    - choked, ``r <= p_cr``: ``m = K C1 P_u``; ``dm/dP_u = K C1``, ``dm/dP_d = 0``;
+    - subsonic, ``p_cr < r <= b_lam``: ``m = K C2 P_u psi(r)`` with
+      ``psi = r^(1/kappa) sqrt(1 - a)``, whose slope is
+      ``psi'(r) = (1 - (kappa+1)/2 a) / (kappa a sqrt(1 - a))`` (zero at ``r = p_cr``,
+      where ``a = 2/(kappa+1)``: the slopes are continuous there);
+      ``dm/dP_d = K C2 psi'(r)``, ``dm/dP_u = K C2 (psi(r) - r psi'(r))``;
+    - linear, ``b_lam < r <= 1``: ``m = K C2 psi(b_lam) (P_u - P_d) / (1 - b_lam)``;
+      ``dm/dP_u = -dm/dP_d = K C2 psi(b_lam) / (1 - b_lam)``. At ``r = 1`` (no flow) these
+      are the slopes of the side ``r < 1``;
+    - no flow (``r > 1``, ``A <= 0`` or ``P_u <= 0``): all zero.
+
+    Units: A in m^2, pressures in Pa, T_u in K; returns kg/s, kg/(s Pa), kg/(s Pa).
+    """
+    if A <= 0.0 or P_u <= 0.0:
+        return 0.0, 0.0, 0.0
+    r = P_d / P_u
+    if r > 1.0:
+        return 0.0, 0.0, 0.0
+    scale = c_f * A * P_u / math.sqrt(T_u)
+    if r <= p_cr:
+        return scale * C1, scale * C1 / P_u, 0.0
+    if r <= b_lam:
+        a = r ** ((kappa - 1.0) / kappa)
+        s = math.sqrt(max(0.0, 1.0 - a))
+        psi = r / a * s
+        dpsi = (1.0 - 0.5 * (kappa + 1.0) * a) / (kappa * a * s)
+        k = scale * C2 / P_u
+        return scale * C2 * psi, k * (psi - r * dpsi), k * dpsi
+    g = scale * C2 * subsonic_factor(b_lam, kappa)
+    slope = g / (P_u * (1.0 - b_lam))
+    return g * (1.0 - r) / (1.0 - b_lam), slope, -slope
+
+
+@jitable
+def signed_flow_gradient(
+    A: float,
+    c_f: float,
+    P_a: float,
+    T_a: float,
+    P_b: float,
+    T_b: float,
+    kappa: float,
+    C1: float,
+    C2: float,
+    p_cr: float,
+    b_lam: float,
+) -> tuple[float, float, float]:
+    """:func:`signed_flow` and its slopes, ``(q, dq/dP_a, dq/dP_b)``, eq. (8).
+
+    ``q`` is computed exactly as :func:`signed_flow` computes it; the slopes are those of
+    :func:`mass_flow_gradient` for the upstream side (at equal pressures, those of the flow
+    from a to b). Units: kg/s, kg/(s Pa), kg/(s Pa).
+    """
+    if P_a >= P_b:
+        return mass_flow_gradient(A, c_f, P_a, T_a, P_b, kappa, C1, C2, p_cr, b_lam)
+    m, dm_u, dm_d = mass_flow_gradient(A, c_f, P_b, T_b, P_a, kappa, C1, C2, p_cr, b_lam)
+    return -m, -dm_d, -dm_u
