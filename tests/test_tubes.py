@@ -10,10 +10,13 @@ mu = 1.81e-5 Pa s. Hand values used throughout:
 """
 
 import math
+from collections import Counter
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
+from pneusim.orifice import flow_constants, signed_flow
 from pneusim.tubes import (
     WaveHistory,
     attenuation,
@@ -282,6 +285,99 @@ def test_valve_end_node_exhaust_capped_at_mach_one():
     assert q_sup == 0.0
     assert q_ex == pytest.approx(c_arr / (2.0 * ZC), rel=1e-12)
     assert q_ex == pytest.approx(6.498531e-3, rel=1e-6)
+
+
+
+def _brentq_node(c_arr, Zc, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, C1, C2, p_cr,
+                 b_lam):
+    """The root of p = c_arr + Z_c max(q_sup - q_ex, -c_arr / (2 Z_c)) by scipy's brentq, to
+    the last bits, in the bracket [c_arr / 2, max(Ps, c_arr)]."""
+    cap = -c_arr / (2.0 * Zc)
+
+    def f(p):
+        q = (signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
+             - signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam))
+        return c_arr + Zc * max(q, cap) - p
+
+    lo, hi = 0.5 * c_arr, max(Ps, c_arr)
+    if f(lo) <= 0.0:
+        return lo
+    if f(hi) >= 0.0:
+        return hi
+    return brentq(f, lo, hi, xtol=1e-9, rtol=4.0 * np.finfo(float).eps, maxiter=500)
+
+
+def _random_nodes(n, seed):
+    """Random valve-end nodes: air or a monatomic gas, any b_lam, supply 1.05-10 x ambient,
+    arriving waves around the supply or the ambient pressure, thin to wide lines, each edge
+    closed (a quarter of the cases) or open from 1e-8 to 3e-4 m^2."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(n):
+        kappa, R_gas = (1.4, 287.0) if rng.random() < 0.8 else (5.0 / 3.0, 2077.0)
+        c1, c2, p_cr = flow_constants(kappa, R_gas)
+        b_lam = 0.999 if rng.random() < 0.6 else float(rng.uniform(0.61, 0.9999))
+        Pa = float(rng.uniform(0.8e5, 1.2e5))
+        Ps = Pa * float(rng.uniform(1.05, 10.0))
+        near = Ps if rng.random() < 0.6 else Pa
+        c_arr = near * float(rng.uniform(0.3, 1.3) if rng.random() < 0.7
+                             else rng.uniform(0.998, 1.002))
+        Zc = 10.0 ** float(rng.uniform(6.0, 8.6))
+        A_sup, A_ex = (0.0 if rng.random() < 0.25 else 10.0 ** float(rng.uniform(-8.0, -3.5))
+                       for _ in range(2))
+        if A_sup == 0.0 and A_ex == 0.0:
+            A_sup = 1e-5
+        c_f = float(rng.uniform(0.5, 1.0))
+        Ts, Ta, T_line = (float(t) for t in rng.uniform(250.0, 400.0, 3))
+        cases.append((c_arr, Zc, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, c1, c2,
+                      p_cr, b_lam))
+    return cases
+
+
+def _regime(A, P_1, P_2, p_cr, b_lam):
+    if A <= 0.0:
+        return "closed"
+    r = min(P_1, P_2) / max(P_1, P_2)
+    return "choked" if r <= p_cr else "subsonic" if r <= b_lam else "linear"
+
+
+def test_valve_end_node_matches_brentq_on_the_cases_above():
+    for c_arr, A_sup, A_ex in ((3.0e5, VALVE_A, 0.0), (9.0e5, VALVE_A, 0.0),
+                               (3.0e5, 0.0, VALVE_A), (4.0e5, 0.3 * VALVE_A, 0.2 * VALVE_A),
+                               (3.0e5, 0.0, 1e-4)):
+        args = (c_arr, ZC, A_sup, A_ex, CF, PS, T, PA, T, T, KAPPA, C1, C2, P_CR, B_LAM)
+        assert _node(c_arr, A_sup, A_ex)[0] == pytest.approx(_brentq_node(*args), rel=1e-12)
+
+
+def test_valve_end_node_matches_brentq_on_random_cases():
+    seen = Counter()
+    for args in _random_nodes(3000, seed=7):
+        c_arr, Zc, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, c1, c2, p_cr, b_lam = args
+        p, q_sup, q_ex = valve_end_node(*args)
+        assert p == pytest.approx(_brentq_node(*args), rel=1e-12), args
+        # the flows returned are eq. (8) at the returned pressure (the exhaust edge passing
+        # what the line delivers where the Mach cap holds)
+        assert q_sup == signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, c1, c2, p_cr, b_lam)
+        q_ex8 = signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, c1, c2, p_cr, b_lam)
+        cap = -c_arr / (2.0 * Zc)
+        if q_sup - q_ex8 < cap:
+            assert q_ex == q_sup - cap
+            seen["Mach cap"] += 1
+        else:
+            assert q_ex == q_ex8
+        # which cases were met
+        seen["supply edge closed" if A_sup == 0.0 else "exhaust edge closed" if A_ex == 0.0
+             else "both edges open"] += 1
+        seen["from the supply" if q_sup > 0.0 else "into the supply" if q_sup < 0.0
+             else "no supply flow"] += 1
+        seen["to the exhaust" if q_ex > 0.0 else "from the exhaust" if q_ex < 0.0
+             else "no exhaust flow"] += 1
+        seen[_regime(A_sup, Ps, p, p_cr, b_lam)] += 1
+        seen[_regime(A_ex, p, Pa, p_cr, b_lam)] += 1
+    for case in ("Mach cap", "supply edge closed", "exhaust edge closed", "both edges open",
+                 "from the supply", "into the supply", "to the exhaust", "from the exhaust",
+                 "choked", "subsonic", "linear"):
+        assert seen[case] >= 30, (case, seen)
 
 
 # -- one line built from these pieces ---------------------------------------------------------

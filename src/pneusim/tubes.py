@@ -42,7 +42,7 @@ import math
 import numpy as np
 
 from ._jit import jitable
-from .orifice import signed_flow
+from .orifice import signed_flow_gradient
 
 WAVE_STEP = 0.05
 """Largest change of a tube's waves over one integration step, as a fraction of the supply
@@ -177,13 +177,19 @@ def chamber_end_flow(c_arr: float, P: float, Zc: float) -> float:
 
 
 @jitable
-def _node_residual(p: float, c_arr: float, Zc: float, cap: float, A_sup: float, A_ex: float,
-                   c_f: float, Ps: float, Ts: float, Pa: float, Ta: float, T_line: float,
-                   kappa: float, C1: float, C2: float, p_cr: float, b_lam: float) -> float:
-    """``c_arr + Z_c max(q(p), cap) - p`` for :func:`valve_end_node`, Pa."""
-    q = (signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
-         - signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam))
-    return c_arr + Zc * (q if q > cap else cap) - p
+def _node_flows(p: float, A_sup: float, A_ex: float, c_f: float, Ps: float, Ts: float,
+                Pa: float, Ta: float, T_line: float, kappa: float, C1: float, C2: float,
+                p_cr: float, b_lam: float) -> tuple[float, float, float]:
+    """Edge flows at node pressure ``p`` for :func:`valve_end_node`, eq. (8).
+
+    Returns ``(q_sup, q_ex, dq/dp)``: the flow from the supply into the line, the flow from
+    the line to the exhaust (kg/s) and the slope of ``q_sup - q_ex`` in ``p``, kg/(s Pa).
+    """
+    q_sup, _, dq_sup = signed_flow_gradient(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2,
+                                            p_cr, b_lam)
+    q_ex, dq_ex, _ = signed_flow_gradient(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr,
+                                          b_lam)
+    return q_sup, q_ex, dq_sup - dq_ex
 
 
 @jitable
@@ -195,67 +201,66 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     Solves ``p = c_arr + Z_c q(p)`` with ``q(p) = q_sup(p) - q_ex(p)`` the flow into the
     line, ``q_sup`` from the supply through the supply edge (area ``A_sup``) and ``q_ex`` to
     the exhaust through the exhaust edge (``A_ex``), eq. (8) for each; ``T_line`` is the
-    temperature of air leaving the line through the valve. ``f(p) = c_arr + Z_c q(p) - p``
-    falls strictly with ``p``, so the root lies between ``c_arr`` and ``c_arr + f(c_arr)``
-    and within ``[c_arr / 2, max(Ps, c_arr)]``; it is found by the Illinois (modified regula
-    falsi) method in that bracket. When the line would deliver more
-    than Mach 1 allows, the exhaust edge passes what the line delivers.
+    temperature of air leaving the line through the valve. When the line would deliver more
+    than Mach 1 allows, the exhaust edge passes what the line delivers: ``q`` is held at
+    ``-c_arr / (2 Z_c)`` at the least.
+
+    ``f(p) = c_arr + Z_c q(p) - p`` falls strictly with ``p`` (slope ``Z_c q'(p) - 1 <= -1``),
+    so the root lies between ``c_arr`` and ``c_arr + f(c_arr)`` and within
+    ``[c_arr / 2, max(Ps, c_arr)]``. It is found by Newton's method from ``c_arr`` with the
+    analytic slope of eq. (8) (:func:`~pneusim.orifice.signed_flow_gradient`), safeguarded
+    in that bracket: a Newton step that would leave the bracket, or that does not shrink to
+    half the step before the last, is replaced by bisection. It stops when the Newton step
+    is below ``1e-13 p`` or the bracket narrower than that; the returned flows are those of
+    the returned pressure, already computed.
 
     Returns ``(p, q_sup, q_ex)`` in Pa, kg/s, kg/s.
     """
     if A_sup <= 0.0 and A_ex <= 0.0:
         return c_arr, 0.0, 0.0
+    tol = 1e-13
     cap = -c_arr / (2.0 * Zc)
+    p = c_arr
+    q_sup, q_ex, dq = _node_flows(p, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, C1, C2,
+                                  p_cr, b_lam)
+    q = q_sup - q_ex
+    # f(p) = c_arr + Z_c max(q, cap) - p; at the cap, c_arr / 2 - p, written so (exact for
+    # c_arr / 2 <= p <= c_arr) that a Newton step in the capped part lands on c_arr / 2.
+    f = c_arr + Zc * q - p if q > cap else 0.5 * c_arr - p
     # f(c_arr) = Z_c q(c_arr): the root lies between c_arr and c_arr + Z_c q(c_arr), since
     # q falls with p; and within [c_arr / 2, max(Ps, c_arr)].
-    f0 = _node_residual(c_arr, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa,
-                        C1, C2, p_cr, b_lam)
-    if f0 == 0.0:
-        a = b = c_arr
-        fa = fb = 0.0
-    elif f0 > 0.0:
-        a, fa = c_arr, f0
-        b = c_arr + f0
-        hi = Ps if Ps > c_arr else c_arr
-        if b > hi:
-            b = hi
-        fb = _node_residual(b, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
-                            kappa, C1, C2, p_cr, b_lam)
+    if f > 0.0:
+        lo = c_arr
+        hi = min(c_arr + f, max(Ps, c_arr))
     else:
-        b, fb = c_arr, f0
-        a = c_arr + f0
-        if a < 0.5 * c_arr:
-            a = 0.5 * c_arr
-        fa = _node_residual(a, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
-                            kappa, C1, C2, p_cr, b_lam)
-    if fa <= 0.0:
-        p = a
-    elif fb >= 0.0:
-        p = b
-    else:
-        side = 0
-        p = a
-        p_last = b
-        for _ in range(200):
-            p = (a * fb - b * fa) / (fb - fa)
-            fp = _node_residual(p, c_arr, Zc, cap, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line,
-                                kappa, C1, C2, p_cr, b_lam)
-            if fp == 0.0 or abs(b - a) <= 1e-13 * b or abs(p - p_last) <= 1e-13 * p:
-                break
-            p_last = p
-            if fp > 0.0:
-                a, fa = p, fp
-                if side == 1:
-                    fb *= 0.5
-                side = 1
-            else:
-                b, fb = p, fp
-                if side == -1:
-                    fa *= 0.5
-                side = -1
-    q_sup = signed_flow(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2, p_cr, b_lam)
-    q_ex = signed_flow(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr, b_lam)
-    if q_sup - q_ex < cap:
+        lo = max(c_arr + f, 0.5 * c_arr)
+        hi = c_arr
+    # dx, dx_old: the last two steps (at first twice the bracket: the first two Newton
+    # steps are bounded by the bracket alone).
+    dx = dx_old = 2.0 * (hi - lo)
+    for _ in range(200):
+        if f == 0.0:
+            break
+        if f > 0.0:
+            lo = p
+        else:
+            hi = p
+        if hi - lo <= tol * hi:
+            break
+        df = Zc * dq - 1.0 if q > cap else -1.0
+        step = -f / df
+        if abs(step) <= tol * p:
+            break
+        p_new = p + step
+        if not (lo <= p_new <= hi) or abs(step) > 0.5 * abs(dx_old):
+            p_new = 0.5 * (lo + hi)  # bisection
+        dx_old, dx = dx, p_new - p
+        p = p_new
+        q_sup, q_ex, dq = _node_flows(p, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, C1,
+                                      C2, p_cr, b_lam)
+        q = q_sup - q_ex
+        f = c_arr + Zc * q - p if q > cap else 0.5 * c_arr - p
+    if q < cap:
         q_ex = q_sup - cap
     return p, q_sup, q_ex
 
