@@ -4,8 +4,9 @@ Records every call of :func:`pneusim.tubes.valve_end_node` that the readable ref
 (scipy's Radau) makes on the reference task, with and without bridging, then times both
 solvers, compiled, over the same recorded inputs and prints side by side: time per call,
 flow evaluations per call (each two eq. (8) edge flows) and the largest difference of the
-results. The earlier solver, the Illinois (modified regula falsi) method in the same
-bracket, is kept here as the baseline.
+results (a flow difference ``dq`` as the pressure ``Z_c dq`` it makes at the node). The
+earlier solver, the Illinois (modified regula falsi) method in the same bracket, is kept
+here as the baseline.
 
     python benchmarks/node_bench.py            # rtol 1e-4 recording, 20 repetitions
     python benchmarks/node_bench.py --repeat 5
@@ -200,12 +201,12 @@ def main() -> None:
         t_old = best_ns(run_old, Xs, o_old, args.repeat)
         t_new = best_ns(run_new, Xs, o_new, args.repeat)
         dp = float(np.max(np.abs(o_new[:, 0] / o_old[:, 0] - 1.0)))
-        dq = float(np.max(np.abs(o_new[:, 1:] - o_old[:, 1:]) /
-                          (np.abs(o_old[:, 1:]) + 1e-12)))
+        # a flow difference as the pressure it makes at the node, Z_c dq, relative to p
+        dq = float(np.max(Xs[:, 1:2] * np.abs(o_new[:, 1:] - o_old[:, 1:]) / o_old[:, :1]))
         rows.append((name, t_old, t_new, dp, dq))
     print(f"edge-flow evaluations per call: Illinois {old_evals:.2f}, Newton {new_evals:.2f}")
     print(f"{'calls':>10} {'Illinois ns':>12} {'Newton ns':>10} {'ratio':>6} "
-          f"{'max |dp|/p':>11} {'max |dq|/|q|':>13}")
+          f"{'max |dp|/p':>11} {'max Zc|dq|/p':>13}")
     for name, t_old, t_new, dp, dq in rows:
         print(f"{name:>10} {t_old:12.1f} {t_new:10.1f} {t_old / t_new:6.2f} {dp:11.2e} "
               f"{dq:13.2e}")

@@ -174,13 +174,18 @@ def test_signed_flow_antisymmetric_and_uses_upstream_temperature():
 # -- slopes of eq. (8): mass_flow_gradient, signed_flow_gradient ------------------------------
 
 
+def _grad(b_lam=B_LAM):
+    """Gas arguments of the slope functions: (kappa, C1, C2, p_cr, b_lam, psi_lam)."""
+    return (KAPPA, C1, C2, P_CR, b_lam, subsonic_factor(b_lam, KAPPA))
+
+
 def test_mass_flow_gradient_hand_values():
     # A = 1e-5 m^2, c_f = 1, P_u = 6 bar, T_u = 300 K: K = c_f A / sqrt(T) = 5.7735027e-7
     #   K C1 = 2.3335586e-8, K C2 = 9.0166963e-8 (kg/s per Pa)
-    args = (KAPPA, C1, C2, P_CR, B_LAM)
+    g = _grad()
     Pu = 6.0e5
     # choked (r = 0.3): m = K C1 P_u, dm/dP_u = K C1 = 0.01400135 / 6e5, dm/dP_d = 0
-    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.3 * Pu, *args)
+    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.3 * Pu, *g)
     assert m == pytest.approx(0.01400135, rel=1e-6)
     assert dmu == pytest.approx(2.3335586e-8, rel=1e-7)
     assert dmd == 0.0
@@ -191,33 +196,31 @@ def test_mass_flow_gradient_hand_values():
     #        = 0.1892053 - 0.5748164 = -0.3856111
     #   psi(0.8) = 0.2119099;  psi - r psi' = 0.2119099 + 0.8 * 0.3856111 = 0.5203989
     #   dm/dP_d = K C2 psi' = -3.476938e-8;  dm/dP_u = K C2 (psi - r psi') = 4.692278e-8
-    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.8 * Pu, *args)
+    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.8 * Pu, *g)
     assert m == pytest.approx(0.0541002 * 0.211910, rel=2e-4)
     assert dmd == pytest.approx(-3.476938e-8, rel=1e-6)
     assert dmu == pytest.approx(4.692278e-8, rel=1e-6)
     # linear region (b_lam = 0.99, r = 0.995): m(b_lam) = 0.00287624 kg/s (see above), and the
     #   straight line to zero at r = 1 has dm/dP_u = -dm/dP_d = m(b_lam) / (P_u (1 - b_lam))
     #   = 0.00287624 / (6e5 * 0.01) = 4.79373e-7
-    args_lam = (KAPPA, C1, C2, P_CR, 0.99)
-    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.995 * Pu, *args_lam)
+    g99 = _grad(0.99)
+    m, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 0.995 * Pu, *g99)
     assert m == pytest.approx(0.5 * 0.00287624, rel=2e-4)
     assert dmu == pytest.approx(4.79373e-7, rel=2e-4)
     assert dmd == -dmu
     # at equal pressures no flow, and the slopes of the linear region (the side r < 1)
-    m0, dmu0, dmd0 = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, Pu, *args_lam)
-    assert (m0, dmu0, dmd0) == (0.0, dmu, dmd)
+    assert mass_flow_gradient(1e-5, 1.0, Pu, 300.0, Pu, *g99) == (0.0, dmu, dmd)
     # no flow: downstream higher, no area, no upstream pressure
-    assert mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 1.01 * Pu, *args) == (0.0, 0.0, 0.0)
-    assert mass_flow_gradient(0.0, 1.0, Pu, 300.0, 0.5 * Pu, *args) == (0.0, 0.0, 0.0)
-    assert mass_flow_gradient(1e-5, 1.0, 0.0, 300.0, 0.0, *args) == (0.0, 0.0, 0.0)
+    assert mass_flow_gradient(1e-5, 1.0, Pu, 300.0, 1.01 * Pu, *g) == (0.0, 0.0, 0.0)
+    assert mass_flow_gradient(0.0, 1.0, Pu, 300.0, 0.5 * Pu, *g) == (0.0, 0.0, 0.0)
+    assert mass_flow_gradient(1e-5, 1.0, 0.0, 300.0, 0.0, *g) == (0.0, 0.0, 0.0)
 
 
 def test_subsonic_slope_vanishes_at_the_critical_ratio():
     # psi'(p_cr) = 0: at a = 2 / (k + 1) the numerator 1 - (k + 1) / 2 a vanishes, so the
     # slopes meet the choked ones (dm/dP_d = 0, dm/dP_u = K C1) at r = p_cr.
-    args = (KAPPA, C1, C2, P_CR, B_LAM)
     Pu = 6.0e5
-    _, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, Pu * (P_CR + 1e-9), *args)
+    _, dmu, dmd = mass_flow_gradient(1e-5, 1.0, Pu, 300.0, Pu * (P_CR + 1e-9), *_grad())
     assert dmd == pytest.approx(0.0, abs=1e-14)
     assert dmu == pytest.approx(2.3335586e-8, rel=1e-6)
 
@@ -238,7 +241,7 @@ REGIONS = [
 def test_mass_flow_gradient_matches_finite_differences(Pu, Pd, b_lam):
     args = (KAPPA, C1, C2, P_CR, b_lam)
     A, cf, T = 1.3e-5, 0.62, 310.0
-    m, dmu, dmd = mass_flow_gradient(A, cf, Pu, T, Pd, *args)
+    m, dmu, dmd = mass_flow_gradient(A, cf, Pu, T, Pd, *_grad(b_lam))
     # the value is mass_flow's, to the last bit
     assert m == mass_flow(A, cf, Pu, T, Pd, *args)
     h = 1e-3  # Pa; central differences, O(h^2)
@@ -257,7 +260,7 @@ def test_mass_flow_gradient_matches_finite_differences(Pu, Pd, b_lam):
 def test_signed_flow_gradient_matches_finite_differences(Pa, Pb):
     args = (KAPPA, C1, C2, P_CR, B_LAM)
     A, cf, Ta, Tb = 1e-5, 0.62, 300.0, 450.0
-    q, dqa, dqb = signed_flow_gradient(A, cf, Pa, Ta, Pb, Tb, *args)
+    q, dqa, dqb = signed_flow_gradient(A, cf, Pa, Ta, Pb, Tb, *_grad())
     assert q == signed_flow(A, cf, Pa, Ta, Pb, Tb, *args)
     h = 1e-3
     fd_a = (signed_flow(A, cf, Pa + h, Ta, Pb, Tb, *args)
@@ -272,14 +275,12 @@ def test_signed_flow_gradient_matches_finite_differences(Pa, Pb):
 
 def test_signed_flow_gradient_reverse_is_the_mirror_image():
     # b upstream: q(a, b) = -m(b, a), so dq/dP_a = -dm/dP_d and dq/dP_b = -dm/dP_u
-    args = (KAPPA, C1, C2, P_CR, B_LAM)
-    m, dmu, dmd = mass_flow_gradient(1e-5, 0.62, 6e5, 450.0, 4.8e5, *args)
-    assert signed_flow_gradient(1e-5, 0.62, 4.8e5, 300.0, 6e5, 450.0, *args) == (-m, -dmd, -dmu)
+    g = _grad()
+    m, dmu, dmd = mass_flow_gradient(1e-5, 0.62, 6e5, 450.0, 4.8e5, *g)
+    assert signed_flow_gradient(1e-5, 0.62, 4.8e5, 300.0, 6e5, 450.0, *g) == (-m, -dmd, -dmu)
     # equal pressures: no flow, slopes of the flow from a to b (upstream temperature T_a)
-    _, dmu_a, dmd_a = mass_flow_gradient(1e-5, 0.62, 6e5, 300.0, 6e5, *args)
-    assert signed_flow_gradient(1e-5, 0.62, 6e5, 300.0, 6e5, 450.0, *args) == (0.0, dmu_a,
-                                                                                dmd_a)
-
+    _, dmu_a, dmd_a = mass_flow_gradient(1e-5, 0.62, 6e5, 300.0, 6e5, *g)
+    assert signed_flow_gradient(1e-5, 0.62, 6e5, 300.0, 6e5, 450.0, *g) == (0.0, dmu_a, dmd_a)
 
 def test_reference_valve_passes_about_700_normal_lpm():
     # Fully open 5/3 valve: A = 6 pi (1 mm)^2 = 1.8849556e-5 m^2, c_f = 0.62,

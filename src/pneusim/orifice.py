@@ -113,10 +113,13 @@ def mass_flow_gradient(
     C2: float,
     p_cr: float,
     b_lam: float,
+    psi_lam: float,
 ) -> tuple[float, float, float]:
     """Eq. (8) and its slopes: ``(m, dm/dP_u, dm/dP_d)`` of :func:`mass_flow`.
 
-    ``m`` is computed exactly as :func:`mass_flow` computes it. With
+    ``psi_lam`` must be ``subsonic_factor(b_lam, kappa)``, the subsonic shape at ``b_lam``
+    (given, so that a caller evaluating many flows of one gas computes it once); ``m`` is
+    then computed exactly as :func:`mass_flow` computes it. With
     ``K = c_f A / sqrt(T_u)``, ``r = P_d / P_u`` and ``a = r^((kappa-1)/kappa)``:
 
     - choked, ``r <= p_cr``: ``m = K C1 P_u``; ``dm/dP_u = K C1``, ``dm/dP_d = 0``;
@@ -147,7 +150,7 @@ def mass_flow_gradient(
         dpsi = (1.0 - 0.5 * (kappa + 1.0) * a) / (kappa * a * s)
         k = scale * C2 / P_u
         return scale * C2 * psi, k * (psi - r * dpsi), k * dpsi
-    g = scale * C2 * subsonic_factor(b_lam, kappa)
+    g = scale * C2 * psi_lam
     slope = g / (P_u * (1.0 - b_lam))
     return g * (1.0 - r) / (1.0 - b_lam), slope, -slope
 
@@ -165,14 +168,17 @@ def signed_flow_gradient(
     C2: float,
     p_cr: float,
     b_lam: float,
+    psi_lam: float,
 ) -> tuple[float, float, float]:
     """:func:`signed_flow` and its slopes, ``(q, dq/dP_a, dq/dP_b)``, eq. (8).
 
-    ``q`` is computed exactly as :func:`signed_flow` computes it; the slopes are those of
+    ``psi_lam = subsonic_factor(b_lam, kappa)`` as for :func:`mass_flow_gradient`. ``q`` is
+    computed exactly as :func:`signed_flow` computes it; the slopes are those of
     :func:`mass_flow_gradient` for the upstream side (at equal pressures, those of the flow
     from a to b). Units: kg/s, kg/(s Pa), kg/(s Pa).
     """
     if P_a >= P_b:
-        return mass_flow_gradient(A, c_f, P_a, T_a, P_b, kappa, C1, C2, p_cr, b_lam)
-    m, dm_u, dm_d = mass_flow_gradient(A, c_f, P_b, T_b, P_a, kappa, C1, C2, p_cr, b_lam)
+        return mass_flow_gradient(A, c_f, P_a, T_a, P_b, kappa, C1, C2, p_cr, b_lam, psi_lam)
+    m, dm_u, dm_d = mass_flow_gradient(A, c_f, P_b, T_b, P_a, kappa, C1, C2, p_cr, b_lam,
+                                       psi_lam)
     return -m, -dm_d, -dm_u

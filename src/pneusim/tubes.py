@@ -42,7 +42,7 @@ import math
 import numpy as np
 
 from ._jit import jitable
-from .orifice import signed_flow_gradient
+from .orifice import signed_flow_gradient, subsonic_factor
 
 WAVE_STEP = 0.05
 """Largest change of a tube's waves over one integration step, as a fraction of the supply
@@ -179,16 +179,19 @@ def chamber_end_flow(c_arr: float, P: float, Zc: float) -> float:
 @jitable
 def _node_flows(p: float, A_sup: float, A_ex: float, c_f: float, Ps: float, Ts: float,
                 Pa: float, Ta: float, T_line: float, kappa: float, C1: float, C2: float,
-                p_cr: float, b_lam: float) -> tuple[float, float, float]:
+                p_cr: float, b_lam: float, psi_lam: float) -> tuple[float, float, float]:
     """Edge flows at node pressure ``p`` for :func:`valve_end_node`, eq. (8).
+
+    ``psi_lam = subsonic_factor(b_lam, kappa)`` (see
+    :func:`~pneusim.orifice.mass_flow_gradient`).
 
     Returns ``(q_sup, q_ex, dq/dp)``: the flow from the supply into the line, the flow from
     the line to the exhaust (kg/s) and the slope of ``q_sup - q_ex`` in ``p``, kg/(s Pa).
     """
     q_sup, _, dq_sup = signed_flow_gradient(A_sup, c_f, Ps, Ts, p, T_line, kappa, C1, C2,
-                                            p_cr, b_lam)
+                                            p_cr, b_lam, psi_lam)
     q_ex, dq_ex, _ = signed_flow_gradient(A_ex, c_f, p, T_line, Pa, Ta, kappa, C1, C2, p_cr,
-                                          b_lam)
+                                          b_lam, psi_lam)
     return q_sup, q_ex, dq_sup - dq_ex
 
 
@@ -219,10 +222,11 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     if A_sup <= 0.0 and A_ex <= 0.0:
         return c_arr, 0.0, 0.0
     tol = 1e-13
+    psi_lam = subsonic_factor(b_lam, kappa)  # once, not in every flow of the linear region
     cap = -c_arr / (2.0 * Zc)
     p = c_arr
     q_sup, q_ex, dq = _node_flows(p, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, C1, C2,
-                                  p_cr, b_lam)
+                                  p_cr, b_lam, psi_lam)
     q = q_sup - q_ex
     # f(p) = c_arr + Z_c max(q, cap) - p; at the cap, c_arr / 2 - p, written so (exact for
     # c_arr / 2 <= p <= c_arr) that a Newton step in the capped part lands on c_arr / 2.
@@ -257,7 +261,7 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
         dx_old, dx = dx, p_new - p
         p = p_new
         q_sup, q_ex, dq = _node_flows(p, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, C1,
-                                      C2, p_cr, b_lam)
+                                      C2, p_cr, b_lam, psi_lam)
         q = q_sup - q_ex
         f = c_arr + Zc * q - p if q > cap else 0.5 * c_arr - p
     if q < cap:
