@@ -82,7 +82,10 @@ def run_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
         cwd=tmp, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr == ""
+    # Nothing on stderr but, on a first run without a cache, the one line that says the
+    # engine is being compiled.
+    assert proc.stderr in ("", "pneusim: compiling the simulation engine (once; later runs "
+                               "load it from the cache) ...\n")
     return tmp / "out", proc.stdout
 
 
