@@ -231,17 +231,15 @@ def _check(y):
 
 
 @njit(cache=True)
-def _store_waves(t, k, ht, hw, hn, out, w, tau_keep):
-    """Append the waves sent at ``t``; trim or grow the history when it is full.
+def _store_waves(t, ht, hw, hn, w, tau_keep):
+    """Append the waves ``w`` sent at ``t``; trim or grow the history when it is full.
 
     Returns ``(ht, hw, hn)`` (new arrays when grown).
     """
     if hn > 0 and t <= ht[hn - 1]:
-        sysm.emitted_waves(t, k, ht, hw, hn, out, w)
         for j in range(w.size):
             hw[hn - 1, j] = w[j]
         return ht, hw, hn
-    sysm.emitted_waves(t, k, ht, hw, hn, out, w)
     if hn == ht.size:
         # Keep the last point before t - tau_keep and everything after it.
         i0 = 0
@@ -310,8 +308,8 @@ def _record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out
 # Slots of the float and integer run-state vectors passed between calls of :func:`integrate_span`.
 S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL = range(5)
 N_S = 5
-J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME = range(6)
-N_J = 6
+J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ = range(9)
+N_J = 9
 
 
 @njit(cache=True)
@@ -361,6 +359,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
     n_out = iv[J_NOUT]
     n_steps = iv[J_NSTEPS]
     n_events = iv[J_NEVENTS]
+    n_fev = iv[J_NFEV]
+    n_jev = iv[J_NJEV]
+    n_rej = iv[J_NREJ]
     same_time = iv[J_SAME]
     nw = hw.shape[1]
     w = np.empty(nw)
@@ -400,6 +401,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
         # (Re)start: slope, Jacobian, events at the current point.
         sysm.evaluate(t, y, k, d, ht, hw, hn, f0, out)
         _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+        n_fev += 1 + N_DYN
+        n_jev += 1
         fresh = True
         h_matrix = -1.0
         _events(y, k, d, sig, sign, thr, g_old)
@@ -423,8 +426,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
                 z[i] = y[i] + GAMMA * h * f0[i]
             ok, iters = _newton(t + GAMMA * h, z, b, h, k, d, ht, hw, hn, Minv, C, wt, fz,
                                 out, r, delta)
+            n_fev += iters
             if ok:
-                sysm.evaluate(t + GAMMA * h, z, k, d, ht, hw, hn, fz, out)
+                # The stage's slope from its own equation, f(z) = (z - b) / (DG h), which
+                # the converged stage satisfies: one evaluation fewer per step.
+                for i in range(NY):
+                    fz[i] = (z[i] - b[i]) / (DG * h)
                 # Stage 2, BDF2 to t + h: y1 = A_Z z - B_Y y + DG h f(y1); predictor: the
                 # quadratic through y, f0 and z.
                 cq = 1.0 / (GAMMA * GAMMA)
@@ -434,9 +441,13 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
                 ok, it2 = _newton(t + h, y1, b, h, k, d, ht, hw, hn, Minv, C, wt, f1, out,
                                   r, delta)
                 iters += it2
+                n_fev += it2
             if not ok:
+                n_rej += 1
                 if not fresh:
                     _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                    n_fev += N_DYN
+                    n_jev += 1
                     fresh = True
                 else:
                     h *= 0.25
@@ -444,6 +455,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
                 continue
             sysm.hold_still(y1, y, d)
             sysm.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
+            n_fev += 1
             # Error estimate from the three slopes, filtered by the Newton matrix.
             for i in range(NY):
                 est[i] = 2.0 * C_ERR * h * (f0[i] / GAMMA - fz[i] / (GAMMA * (1.0 - GAMMA))
@@ -457,6 +469,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
             fac = 0.9 * en ** (-1.0 / 3.0) if en > 0.0 else 5.0
             fac = min(5.0, max(0.2, fac))
             if en > 1.0:
+                n_rej += 1
                 h *= fac
                 continue
             if k.has_tube:
@@ -469,6 +482,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
                     dw = max(dw, abs(w[j] - hw[hn - 1, j]))
                 dw /= k.Ps
                 if dw > WAVE_STEP and h > WAVE_H_MIN * k.tau:
+                    n_rej += 1
                     h *= max(0.1, 0.9 * WAVE_STEP / dw)
                     continue
                 if dw > 0.0:
@@ -531,7 +545,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
                         rec_t, rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
                 if k.has_tube:
                     sysm.evaluate(te, ye, k, d, ht, hw, hn, dy, out)
-                    ht, hw, hn = _store_waves(te, k, ht, hw, hn, out, w, tau_keep)
+                    sysm.emitted_waves(te, k, ht, hw, hn, out, w)
+                    ht, hw, hn = _store_waves(te, ht, hw, hn, w, tau_keep)
                 if te - t_last_event < 1e-12:
                     same_time += 1
                 else:
@@ -564,10 +579,11 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
                     t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec_t,
                     rec_y, rec_o, rec_d, rec_s, nrec, yp, dy, out)
             if k.has_tube:
-                # out still holds the outputs at (t + h, y1), from the slope f1.
-                if record:
+                # w holds the waves sent at t + h, from the check above.
+                if t1 != t + h:
                     sysm.evaluate(t1, y1, k, d, ht, hw, hn, dy, out)
-                ht, hw, hn = _store_waves(t1, k, ht, hw, hn, out, w, tau_keep)
+                    sysm.emitted_waves(t1, k, ht, hw, hn, out, w)
+                ht, hw, hn = _store_waves(t1, ht, hw, hn, w, tau_keep)
             t = t1
             for i in range(NY):
                 y[i] = y1[i]
@@ -577,9 +593,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
             fresh = False
             if iters > 4:
                 _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                n_fev += N_DYN
+                n_jev += 1
                 fresh = True
                 h_matrix = -1.0
-            h *= fac
+            if not 1.0 <= fac <= 1.2:  # a step a little longer is not worth a new matrix
+                h *= fac
             if t >= t_bound:
                 break
     sv[S_T] = t
@@ -590,6 +609,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, 
     iv[J_NOUT] = n_out
     iv[J_NSTEPS] = n_steps
     iv[J_NEVENTS] = n_events
+    iv[J_NFEV] = n_fev
+    iv[J_NJEV] = n_jev
+    iv[J_NREJ] = n_rej
     iv[J_SAME] = same_time
     return status, condition_hit, ht, hw, rec_t, rec_y, rec_o, rec_d, rec_s
 
@@ -642,6 +664,9 @@ class CompiledRun:
             a[:nrec] for a in self.rec)
         self.n_steps = int(self.iv[J_NSTEPS])
         self.n_events = int(self.iv[J_NEVENTS])
+        self.n_fev = int(self.iv[J_NFEV])
+        self.n_jev = int(self.iv[J_NJEV])
+        self.n_rejected = int(self.iv[J_NREJ])
         self.history_rows = int(self.ht.size)
 
     @property

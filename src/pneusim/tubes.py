@@ -66,20 +66,29 @@ def reynolds(q: float, D_t: float, mu: float) -> float:
 
 
 @jitable
-def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
-                           Re_turb: float) -> float:
-    """Flow resistance ``R_t`` of eq. (4)-(6), Pa s / m^2.
+def resistance_gradient(Re: float, mu: float, D_t: float, Re_lam: float,
+                        Re_turb: float) -> tuple[float, float]:
+    """Flow resistance ``R_t`` of eq. (4)-(6), Pa s / m^2, and its slope ``dR_t/dRe``.
 
     Laminar (``Re <= Re_lam``): ``32 mu / D^2``; turbulent (``Re >= Re_turb``):
-    ``0.158 mu Re^(3/4) / D^2``; linear in ``Re`` in between.
+    ``0.158 mu Re^(3/4) / D^2``, slope ``0.75 R_t / Re``; linear in ``Re`` in between.
     """
     lam = 32.0 * mu / (D_t * D_t)
     if Re <= Re_lam:
-        return lam
+        return lam, 0.0
     if Re >= Re_turb:
-        return 0.158 * mu * Re**0.75 / (D_t * D_t)
+        turb = 0.158 * mu * Re**0.75 / (D_t * D_t)
+        return turb, 0.75 * turb / Re
     turb = 0.158 * mu * Re_turb**0.75 / (D_t * D_t)
-    return lam + (turb - lam) * (Re - Re_lam) / (Re_turb - Re_lam)
+    slope = (turb - lam) / (Re_turb - Re_lam)
+    return lam + slope * (Re - Re_lam), slope
+
+
+@jitable
+def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
+                           Re_turb: float) -> float:
+    """Flow resistance ``R_t`` of eq. (4)-(6), Pa s / m^2 (see :func:`resistance_gradient`)."""
+    return resistance_gradient(Re, mu, D_t, Re_lam, Re_turb)[0]
 
 
 @jitable
@@ -149,13 +158,10 @@ def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_
     mag = abs(dc)
     j = mag / (2.0 * Zc + scale * resistance_coefficient(0.0, mu, D_t, Re_lam, Re_turb))
     for _ in range(50):
-        Re = reynolds(j, D_t, mu)
-        r = scale * resistance_coefficient(Re, mu, D_t, Re_lam, Re_turb)
-        dRe = 1e-6 * Re + 1e-9
-        dr = scale * (resistance_coefficient(Re + dRe, mu, D_t, Re_lam, Re_turb)
-                      - resistance_coefficient(Re, mu, D_t, Re_lam, Re_turb)) / dRe
+        R_t, dR_t = resistance_gradient(reynolds(j, D_t, mu), mu, D_t, Re_lam, Re_turb)
+        r = scale * R_t
         g = j * (2.0 * Zc + r) - mag
-        dg = 2.0 * Zc + r + j * dr * 4.0 / (math.pi * D_t * mu)
+        dg = 2.0 * Zc + r + j * scale * dR_t * 4.0 / (math.pi * D_t * mu)
         step = g / dg
         j -= step
         if abs(step) <= 1e-13 * j:
