@@ -4,9 +4,11 @@ Prints, in one run and side by side:
 
 1. the reference task (with and without bridging) on the compiled engine and on scipy's
    Radau, BDF and LSODA driving the reference right-hand side, at the same tolerance: wall
-   time, steps, the error of each against a tight-tolerance run (stroke times, supply air),
-   and the speed ratio to the compiled engine;
-2. the real-time factor (simulated seconds per wall second) of one compiled run;
+   time, steps, right-hand-side evaluations, the error of each against a tight-tolerance run
+   (stroke times, supply air), and the speed ratio to the compiled engine;
+2. the real-time factor (simulated seconds per wall second) of one compiled run, with the
+   reference 1 m tubes and without tubes, and what bounds it: the cost of one evaluation of
+   the right-hand side and the fewest steps the tubes' delay allows;
 3. batches of variants of the reference task (random load mass and supply pressure): wall
    time, runs per second, peak memory, and the speed-up from one to two worker threads.
 
@@ -65,7 +67,8 @@ def engines(rtol: float, quick: bool) -> None:
                                                                         options=o), repeat)
             err = max(abs(res.summary[k] / tight[k] - 1) for k in KEYS) * 100
             rows.append({"engine": engine, "method": method, "time_ms": dt * 1e3,
-                         "steps": res.n_steps, "max_error_%": err})
+                         "steps": res.n_steps, "evals": res.n_fev,
+                         "evals/step": res.n_fev / res.n_steps, "max_error_%": err})
         table = pd.DataFrame(rows)
         table["time / compiled"] = table.time_ms / table.time_ms.iloc[0]
         print(f"\n   {task.name}")
@@ -75,24 +78,68 @@ def engines(rtol: float, quick: bool) -> None:
               "best scipy method")
 
 
+def evaluation_cost(system: pneusim.System, n: int) -> float:
+    """Wall time of one compiled right-hand-side evaluation mid-extension, s."""
+    from numba import njit
+
+    from pneusim import system as sysm
+    from pneusim.engine import J_HN, CompiledRun
+
+    @njit
+    def loop(n, t, y, k, d, ht, hw, hn):
+        dy = np.empty(sysm.NY)
+        out = np.empty(sysm.NO)
+        acc = 0.0
+        for i in range(n):
+            y[sysm.I_X] += 1e-12 * (i % 3)
+            sysm.evaluate(t, y, k, d, ht, hw, hn, dy, out)
+            acc += dy[sysm.I_V]
+        return acc
+
+    task = pneusim.Scenario("mid-extension", (pneusim.Step("extend", valve=1.0,
+                                                           duration=0.05),))
+    run = CompiledRun(system, task, pneusim.SolverOptions(), record=False)
+    args = (run.t, run.y.copy(), run.k, run.d, run.ht, run.hw, int(run.iv[J_HN]))
+    loop(10, *args)
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        loop(n, *args)
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best
+
+
 def real_time_factor(quick: bool) -> None:
-    """Section 2: simulated seconds per wall second, at three tolerances."""
+    """Section 2: simulated seconds per wall second, at three tolerances, and its bound."""
     from pneusim.analysis import summarise
     from pneusim.engine import CompiledRun
 
     print("\n2. Real-time factor of one compiled run of the reference task (no time series "
           "kept), and its error against a tight run")
     task = pneusim.reference_task(False)
-    tight = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(
-        engine="scipy", rtol=1e-10 if not quick else 1e-8, max_step=2e-4)).summary
-    for rtol in (1e-6, 1e-5, 1e-4):
-        opt = pneusim.SolverOptions(rtol=rtol)
-        dt, run = best_time(lambda o=opt: CompiledRun(pneusim.System(), task, o,
-                                                      record=False), 5)
-        s = summarise(pneusim.System(), task, run.steps, run.y0, run.y)
-        err = max(abs(s[k] / tight[k] - 1) for k in KEYS) * 100
-        print(f"   rtol {rtol:g}: {dt * 1e3:.1f} ms for {run.t:.3f} s simulated, "
-              f"{run.n_steps} steps, real-time factor {run.t / dt:.0f}, max error {err:.3f} %")
+    for label, system in (("1 m tubes (reference)", pneusim.System()),
+                          ("no tubes (tube.L_t = 0)",
+                           pneusim.System().with_overrides({"tube.L_t": 0.0}))):
+        tight = pneusim.simulate(system, task, pneusim.SolverOptions(
+            engine="scipy", rtol=1e-10 if not quick else 1e-8, max_step=2e-4)).summary
+        cost = evaluation_cost(system, 20_000 if quick else 200_000)
+        print(f"   {label}: one evaluation of the right-hand side {cost * 1e6:.2f} us")
+        for rtol in (1e-6, 1e-5, 1e-4):
+            opt = pneusim.SolverOptions(rtol=rtol)
+            dt, run = best_time(lambda o=opt, s=system: CompiledRun(s, task, o, record=False),
+                                5)
+            s = summarise(system, task, run.steps, run.y0, run.y)
+            err = max(abs(s[k] / tight[k] - 1) for k in KEYS) * 100
+            print(f"     rtol {rtol:g}: {dt * 1e3:.2f} ms for {run.t:.3f} s simulated, "
+                  f"{run.n_steps} steps, {run.n_fev / run.n_steps:.2f} evaluations per step "
+                  f"({run.n_fev * cost / dt * 100:.0f} % of the time), real-time factor "
+                  f"{run.t / dt:.0f}, max error {err:.3f} %")
+        if run.k.has_tube:
+            fewest = run.t / run.k.tau
+            print(f"     bound: no step may exceed one segment's delay ({run.k.tau * 1e3:.2f} "
+                  f"ms), so at least {fewest:.0f} steps; at 3 evaluations per step (two "
+                  f"implicit stages and the end slope) and nothing else, the real-time "
+                  f"factor could be at most {run.t / (fewest * 3 * cost):.0f}")
 
 
 def batches(sizes: list[int], rtol: float) -> None:

@@ -91,3 +91,18 @@ def test_a_run_whose_series_would_grow_without_bound_is_refused_up_front():
     from pneusim.analysis import check_rows
 
     check_rows(hour, pneusim.SolverOptions(dt_out=0.1))
+
+
+@pytest.mark.parametrize("engine", ["scipy", "compiled"])
+def test_a_result_counts_the_integrators_work(engine):
+    system = pneusim.System()
+    res = pneusim.simulate(system, pneusim.reference_task(False),
+                           pneusim.SolverOptions(engine=engine))
+    # No step is longer than one segment's delay: L_t / (segments sqrt(R T_w)).
+    tau = system.tube.L_t / (system.tube.segments
+                             * np.sqrt(system.gas.R * system.chamber.T_w))
+    cycle = res.summary["cycle_time_s"]
+    assert res.n_steps >= cycle / tau
+    # TR-BDF2: at least one evaluation per implicit stage and the end slope of each step.
+    least = 3.0 if engine == "compiled" else 1.0
+    assert least <= res.n_fev / res.n_steps < 20.0

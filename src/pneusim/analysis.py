@@ -102,6 +102,8 @@ class Result:
     y_end: np.ndarray = field(repr=False)
     n_steps: int = 0
     n_events: int = 0
+    n_fev: int = 0
+    """Right-hand-side evaluations by the integrator, those of its Jacobians included."""
     samples: pd.DataFrame | None = None
     """The controllers' samples (columns :data:`SAMPLE_COLUMNS`), None without one."""
 
@@ -166,7 +168,7 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     summary = summarise(system, scenario, run.steps, run.y0, run.y)
     samples = pd.DataFrame(run.samples, columns=list(SAMPLE_COLUMNS)) if run.samples else None
     return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),
-                  run.n_steps, run.n_events, samples)
+                  run.n_steps, run.n_events, run.n_fev, samples)
 
 
 def tracking(result: Result, target: float, band: float = 0.5e-3,

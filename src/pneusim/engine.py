@@ -9,8 +9,11 @@ compiled with numba, what the reference path takes from scipy and Python:
   simplified Newton iteration with the same matrix ``I - (gamma / 2) h J``; the local error
   ``(-3 gamma^2 + 4 gamma - 2) / (12 (2 - gamma)) h^3 y'''`` is estimated from the three
   slopes of the step and filtered through that matrix (Hosea and Shampine, 1996); the
+  trapezoidal stage's slope comes from its own equation rather than a new evaluation; the
   Jacobian is a forward difference over the eight states that feed back, refreshed only
-  when Newton converges slowly; the quadratures (air and heat integrals) ride along;
+  when Newton converges slowly, and the matrix is kept when the step would grow by less
+  than 20 %; the quadratures (air and heat integrals) ride along; a run counts its
+  steps, rejected steps, right-hand-side evaluations and Jacobians;
 - cubic Hermite dense output, on which every switch is located (Illinois method) and the
   output grid is sampled;
 - the transport-delay history of the tubes in preallocated arrays, trimmed to what the

@@ -167,6 +167,7 @@ class _Run:
         self.scale = state_scales(k)
         self.atol = options.rtol * self.scale
         self.n_steps = 0
+        self.n_fev = 0
         self.h_last = 1e-5
         self.wave_step = self.max_step
         self._dy = np.zeros(NY)
@@ -193,6 +194,7 @@ class _Run:
         return (h.t, h.w, h.n) if h is not None else (self._no_t, self._no_w, 0)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.n_fev += 1
         dy = np.empty(NY)
         sysm.evaluate(t, y, self.k, self.d, *self._hist(), dy, self._out)
         return dy
