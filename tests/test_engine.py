@@ -48,9 +48,16 @@ def test_batch_keeps_decimated_series_on_request():
     assert len(ts) < 200  # 1.3 s at 10 ms, plus step boundaries
 
 
-def test_batch_validates_every_variant_before_running():
-    with pytest.raises(pneusim.ParameterError, match="cylinder.D"):
-        run_batch([{"load.M_L": 1.0}, {"cylinder.D": -1.0}])
+def test_batch_refuses_a_column_that_names_no_parameter_before_running():
+    with pytest.raises(pneusim.ParameterError, match="cylinder.Dx"):
+        run_batch([{"load.M_L": 1.0}, {"cylinder.Dx": 1.0}])
+
+
+def test_an_invalid_variant_is_its_own_row_and_is_not_run():
+    res = run_batch([{"load.M_L": 1.0}, {"cylinder.D": -1.0}])
+    assert res.summary.status[0] == "ok"
+    assert res.summary.status[1].startswith("invalid: cylinder.D = -1")
+    assert pd.isna(res.summary.supply_air_kg[1])
 
 
 def test_a_failing_variant_is_reported_and_the_batch_goes_on():

@@ -1,17 +1,25 @@
 """Batches: many variants of a system and task, run in parallel on the compiled engine.
 
 A batch is a table of overrides, one row per variant (columns ``PART.NAME``, as in
-:meth:`pneusim.System.with_overrides`). Every row is validated before anything runs; the
-variants then run on the compiled engine in as many threads as there are cores (the engine
-releases Python's lock while it integrates). Memory grows with what is kept: one summary row
-per variant by default, a decimated time series per variant only on request.
+:meth:`pneusim.System.with_overrides`). Every row is checked before anything runs: a column
+that names no parameter refuses the whole batch, a value that breaks a rule makes that
+variant's row ``invalid: reason`` (it is not run). The variants then run on the compiled
+engine in as many threads as there are cores (the engine releases Python's lock while it
+integrates). Memory grows with what is kept: one summary row per variant by default, a
+decimated time series per variant only on request.
 
-A variant whose integration fails does not stop the batch: its row says ``failed`` with the
-reason, and its figures are empty.
+A variant that fails does not stop the batch: its row says ``failed: reason`` and its
+figures are empty.
+
+Each variant runs its own copy of the task's controllers: a controller keeps state between
+samples (an integral, a filter), so one instance shared by the worker threads would mix the
+variants' signals. A task whose controllers cannot be copied can be given as a function
+that builds a new :class:`~pneusim.scenario.Scenario` on every call.
 """
 
 from __future__ import annotations
 
+import copy
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -21,9 +29,12 @@ from typing import Any
 import pandas as pd
 
 from .analysis import simulate, summarise
-from .params import System
-from .scenario import Scenario, reference_task
-from .solver import SimulationError, SolverOptions
+from .params import ParameterError, System, split_key
+from .scenario import Scenario, ScenarioError, reference_task
+from .solver import SolverOptions
+
+TaskSource = Scenario | Callable[[], Scenario]
+"""A task for a batch: a scenario, or a function that builds a new one for each variant."""
 
 
 @dataclass
@@ -41,14 +52,62 @@ def _rows(variants: pd.DataFrame | Iterable[Mapping[str, Any]]) -> list[dict[str
     return [dict(v) for v in variants]
 
 
+def own_scenario(task: TaskSource) -> Scenario:
+    """The task for one run: a fresh copy of its controllers, or a new scenario built.
+
+    Raises :class:`ScenarioError` when a controller cannot be copied.
+    """
+    if callable(task) and not isinstance(task, Scenario):
+        scenario = task()
+        if not isinstance(scenario, Scenario):
+            raise ScenarioError(f"the task function returned {scenario!r}, not a Scenario")
+        return scenario
+    if not any(s.controller is not None for s in task.steps):
+        return task
+    try:
+        return copy.deepcopy(task)
+    except Exception as exc:  # a controller holding a lock, a file, a generator, ...
+        raise ScenarioError(
+            f"scenario {task.name!r}: its controller cannot be copied for each run of a batch "
+            f"({type(exc).__name__}: {exc}); give the task as a function that builds a new "
+            "Scenario (with a new controller) on every call"
+        ) from exc
+
+
+def _failure(exc: Exception) -> str:
+    """The status text of a variant that raised ``exc``."""
+    if isinstance(exc, ValueError | RuntimeError) and type(exc).__module__.startswith("pneusim"):
+        return f"failed: {exc}"
+    return f"failed: {type(exc).__name__}: {exc}"
+
+
+def _check_columns(rows: list[dict[str, Any]]) -> None:
+    """Refuse a column that names no parameter (it would make every variant invalid)."""
+    for key in dict.fromkeys(k for r in rows for k in r):
+        split_key(key)
+
+
+def _systems(rows: list[dict[str, Any]], system: System) -> list[System | str]:
+    """Each row's system, or the text of why its values are refused."""
+    out: list[System | str] = []
+    for r in rows:
+        try:
+            out.append(system.with_overrides(r))
+        except (ParameterError, TypeError, ValueError) as exc:
+            out.append(f"invalid: {exc}")
+    return out
+
+
 def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
-              system: System | None = None, scenario: Scenario | None = None,
+              system: System | None = None, scenario: TaskSource | None = None,
               options: SolverOptions | None = None, *, series: bool = False,
               series_dt: float = 0.01, workers: int | None = None) -> BatchResult:
     """Run every variant (a row of overrides) of ``system`` on ``scenario``.
 
-    ``series=True`` keeps each variant's time series, sampled every ``series_dt`` seconds.
-    ``workers`` threads run the variants (default: one per core).
+    ``scenario`` is a :class:`~pneusim.scenario.Scenario` (its controllers copied for each
+    variant) or a function that builds one per variant. ``series=True`` keeps each
+    variant's time series, sampled every ``series_dt`` seconds. ``workers`` threads run the
+    variants (default: one per core).
     """
     system = System() if system is None else system
     scenario = reference_task(False) if scenario is None else scenario
@@ -56,20 +115,24 @@ def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
     options = replace(options, engine="compiled",
                       dt_out=series_dt if series else options.dt_out)
     rows = _rows(variants)
-    systems = [system.with_overrides(r) for r in rows]  # validate all before running
+    _check_columns(rows)
+    systems = _systems(rows, system)
     from .engine import CompiledRun
 
     def one(i: int) -> tuple[dict[str, Any], pd.DataFrame | None]:
         sys_i = systems[i]
+        if isinstance(sys_i, str):
+            return {"status": sys_i}, None
         try:
+            task = own_scenario(scenario)
             if series:
-                res = simulate(sys_i, scenario, options)
+                res = simulate(sys_i, task, options)
                 return {"status": "ok", **res.summary}, res.timeseries
-            run = CompiledRun(sys_i, scenario, options, record=False)
-            summary = summarise(sys_i, scenario, run.steps, run.y0, run.y)
+            run = CompiledRun(sys_i, task, options, record=False)
+            summary = summarise(sys_i, task, run.steps, run.y0, run.y)
             return {"status": "ok", **summary, "n_steps": run.n_steps}, None
-        except SimulationError as exc:
-            return {"status": f"failed: {exc}"}, None
+        except Exception as exc:  # every variant's failure is its own row
+            return {"status": _failure(exc)}, None
 
     results = _parallel(one, len(systems), workers)
     table = pd.DataFrame([{**rows[i], **results[i][0]} for i in range(len(rows))])
@@ -85,13 +148,14 @@ def _parallel(one: Callable[[int], Any], n: int, workers: int | None) -> list[An
         return [first, *pool.map(one, range(1, n))]
 
 
-def run_scenarios(scenarios: Sequence[Scenario], system: System | None = None,
+def run_scenarios(scenarios: Sequence[TaskSource], system: System | None = None,
                   options: SolverOptions | None = None, *,
                   workers: int | None = None) -> pd.DataFrame:
     """Run several scenarios on one system in parallel; one summary row per scenario.
 
     Each row has ``status`` (``ok`` or ``failed: reason``) and the figures of
-    :func:`pneusim.analysis.summarise`.
+    :func:`pneusim.analysis.summarise`. A scenario listed twice runs with its own copy of
+    its controllers each time.
     """
     system = System() if system is None else system
     options = SolverOptions() if options is None else options
@@ -100,10 +164,11 @@ def run_scenarios(scenarios: Sequence[Scenario], system: System | None = None,
 
     def one(i: int) -> dict[str, Any]:
         try:
-            run = CompiledRun(system, scenarios[i], options, record=False)
-        except SimulationError as exc:
-            return {"status": f"failed: {exc}"}
-        summary = summarise(system, scenarios[i], run.steps, run.y0, run.y)
+            task = own_scenario(scenarios[i])
+            run = CompiledRun(system, task, options, record=False)
+        except Exception as exc:  # every scenario's failure is its own row
+            return {"status": _failure(exc)}
+        summary = summarise(system, task, run.steps, run.y0, run.y)
         return {"status": "ok", **summary, "n_steps": run.n_steps}
 
     return pd.DataFrame(_parallel(one, len(scenarios), workers))
