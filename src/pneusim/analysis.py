@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -22,7 +22,13 @@ import pandas as pd
 from . import system as sysm
 from .params import ParameterError, System
 from .scenario import Scenario
-from .solver import SimulationError, SolverOptions, StepRecord, integrate_scenario
+from .solver import (
+    SimulationError,
+    SolverOptions,
+    StepRecord,
+    compile_condition,
+    integrate_scenario,
+)
 
 T_NORMAL = 293.15
 """ISO 8778 reference temperature, K."""
@@ -227,10 +233,31 @@ def _supply(y: np.ndarray) -> float:
     return float(y[sysm.I_MSUP1] + y[sysm.I_MSUP2])
 
 
-def _stroke(steps: list[StepRecord], phase: str) -> tuple[float | None, float, float]:
-    """Duration, supply air and start of the first run of consecutive steps of ``phase``.
+STROKES = {"extend": "extension", "retract": "retraction"}
+"""The stroke phases and the name of each stroke in the summary."""
 
-    The duration is None when the run's last step did not end by its condition.
+
+class Stroke(NamedTuple):
+    """What one stroke (a run of consecutive steps of its phase) did."""
+
+    status: str
+    """``completed``, ``timed out``, ``not performed`` (its end held when it began) or
+    ``absent`` (the task has no step of this phase)."""
+    time: float | None
+    """Its duration, s; None unless completed."""
+    air: float
+    """Supply air spent during it, kg."""
+    reason: str | None
+    """Why it did not complete (None when it did or is absent)."""
+
+
+def _stroke(system: System, scenario: Scenario, steps: list[StepRecord],
+            phase: str) -> Stroke:
+    """The first run of consecutive steps of ``phase``: its status, time and supply air.
+
+    A stroke times out when one of its steps ended by its timeout rather than its
+    condition; it is not performed when the condition that ends it already held when it
+    began (a piston that cannot leave its end, say), so no time is reported for it.
     """
     run: list[StepRecord] = []
     for s in steps:
@@ -239,37 +266,84 @@ def _stroke(steps: list[StepRecord], phase: str) -> tuple[float | None, float, f
         elif run:
             break
     if not run:
-        return None, 0.0, 0.0
+        return Stroke("absent", None, 0.0, None)
     air = _supply(run[-1].y_end) - _supply(run[0].y_start)
-    done = run[-1].ended_by == "condition"
-    return (run[-1].t_end - run[0].t_start) if done else None, air, run[0].t_start
+    name = STROKES[phase]
+    late = [s for s in run if s.ended_by == "timeout"]
+    if late:
+        step = scenario.steps[late[0].index]
+        return Stroke("timed out", None, air,
+                      f"the {name} timed out: step {step.name!r} reached its timeout of "
+                      f"{step.timeout:g} s before '{step.until}'")
+    until = scenario.steps[run[-1].index].until
+    if until is not None and until.op in (">=", "<="):
+        sig, sign, thr = compile_condition(until, system)
+        k = sysm.build_constants(system)
+        if sign * (sysm.signal_value(sig, run[0].y_start, run[0].d_start, k) - thr) >= 0.0:
+            return Stroke("not performed", None, air,
+                          f"the {name} was not performed: its end '{until}' already held "
+                          "when it began")
+    return Stroke("completed", run[-1].t_end - run[0].t_start, air, None)
 
 
 def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: np.ndarray,
               y_end: np.ndarray) -> dict[str, Any]:
-    """The run's figures: stroke and cycle times, supply air (kg, normal litres), exergy."""
+    """The run's figures: stroke and cycle times, supply air (kg, normal litres), exergy.
+
+    ``completed`` is False when a step ended by its timeout or a stroke was not performed;
+    ``incomplete_reasons`` then says why, and the times of the strokes concerned and of
+    the cycle are None.
+    """
     R = system.gas.R
     m_sup = _supply(y_end) - _supply(y0)
-    ext, air_ext, _ = _stroke(steps, "extend")
-    ret, air_ret, _ = _stroke(steps, "retract")
+    ext = _stroke(system, scenario, steps, "extend")
+    ret = _stroke(system, scenario, steps, "retract")
+    reasons = [s.reason for s in (ext, ret) if s.reason is not None]
+    for rec in steps:
+        if rec.ended_by == "timeout" and rec.phase not in STROKES:
+            step = scenario.steps[rec.index]
+            reasons.append(f"step {step.name!r} reached its timeout of {step.timeout:g} s "
+                           f"before '{step.until}'")
+    completed = not reasons
     m_ex = float(y_end[sysm.I_MEX1] + y_end[sysm.I_MEX2])
     return {
         "scenario": scenario.name,
         "chamber_model": system.chamber.model,
-        "extension_time_s": ext,
-        "retraction_time_s": ret,
-        "cycle_time_s": steps[-1].t_end - steps[0].t_start,
+        "completed": completed,
+        "incomplete_reasons": reasons,
+        "extension_status": ext.status,
+        "retraction_status": ret.status,
+        "extension_time_s": ext.time,
+        "retraction_time_s": ret.time,
+        "cycle_time_s": steps[-1].t_end - steps[0].t_start if completed else None,
+        "duration_s": steps[-1].t_end - steps[0].t_start,
         "supply_air_kg": m_sup,
         "supply_air_nl": normal_litres(m_sup, R),
         "supply_exergy_j": isothermal_exergy(m_sup, R, system.ambient.T, system.supply.Ps,
                                              system.ambient.Pa),
-        "supply_air_extension_kg": air_ext,
-        "supply_air_retraction_kg": air_ret,
+        "supply_air_extension_kg": ext.air,
+        "supply_air_retraction_kg": ret.air,
         "exhaust_air_kg": m_ex,
         "bridge_air_kg": sum(abs(float(s.y_end[sysm.I_MBR] - s.y_start[sysm.I_MBR]))
                              for s in steps),
         "timed_out_steps": [s.name for s in steps if s.ended_by == "timeout"],
     }
+
+
+def saving_figures(plain: dict[str, Any], bridging: dict[str, Any]) -> dict[str, Any]:
+    """``saving_kg``, ``saving_nl`` and ``saving_percent`` of supply air between two summaries.
+
+    A saving compares two finished cycles: each figure is None unless both runs completed
+    (a run cut short by a timeout, or with a stroke not performed, spent less air only
+    because it did less).
+    """
+    ok = bool(plain["completed"] and bridging["completed"]) and plain["supply_air_kg"] > 0.0
+    if not ok:
+        return {"saving_kg": None, "saving_nl": None, "saving_percent": None}
+    saving = plain["supply_air_kg"] - bridging["supply_air_kg"]
+    return {"saving_kg": saving,
+            "saving_nl": plain["supply_air_nl"] - bridging["supply_air_nl"],
+            "saving_percent": 100.0 * saving / plain["supply_air_kg"]}
 
 
 def compare(system: System | None = None, bridging: Scenario | None = None,
@@ -278,7 +352,8 @@ def compare(system: System | None = None, bridging: Scenario | None = None,
     """Run a task with and without bridging; return both results and the saving.
 
     The summary holds each run's figures (``plain_*``, ``bridging_*``) and
-    ``saving_percent`` of supply air, ``saving_kg``, ``saving_nl``.
+    ``saving_percent`` of supply air, ``saving_kg``, ``saving_nl``; these are None unless
+    both runs completed (``completed``; ``incomplete_reasons`` says what did not).
     """
     from .scenario import reference_task
 
@@ -293,16 +368,19 @@ def compare(system: System | None = None, bridging: Scenario | None = None,
                                   exc.y) from exc
     r_plain, r_bridge = runs
     sp, sb = r_plain.summary, r_bridge.summary
-    saving = sp["supply_air_kg"] - sb["supply_air_kg"]
-    out: dict[str, Any] = {}
+    completed = bool(sp["completed"] and sb["completed"])
+    out: dict[str, Any] = {
+        "completed": completed,
+        "incomplete_reasons": [f"{label} run: {r}" for label, s in
+                               (("plain", sp), ("bridging", sb))
+                               for r in s["incomplete_reasons"]],
+    }
     for key in ("extension_time_s", "retraction_time_s", "cycle_time_s", "supply_air_kg",
                 "supply_air_nl", "supply_exergy_j"):
         out[key] = sb[key]
         out[f"plain_{key}"] = sp[key]
         out[f"bridging_{key}"] = sb[key]
     out["bridge_air_kg"] = sb["bridge_air_kg"]
-    out["saving_kg"] = saving
-    out["saving_nl"] = sp["supply_air_nl"] - sb["supply_air_nl"]
-    out["saving_percent"] = 100.0 * saving / sp["supply_air_kg"] if sp["supply_air_kg"] else 0.0
+    out.update(saving_figures(sp, sb))
     out["chamber_model"] = sb["chamber_model"]
     return r_plain, r_bridge, out

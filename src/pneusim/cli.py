@@ -99,10 +99,15 @@ def _ms(value: float | None) -> str:
     return "not completed" if value is None else f"{1e3 * value:.1f} ms"
 
 
-def _report_timeouts(summary: dict[str, Any], label: str = "") -> None:
-    if summary.get("timed_out_steps"):
-        steps = ", ".join(summary["timed_out_steps"])
-        _warn(f"{label}step(s) ended by their timeout, not their condition: {steps}")
+def _seconds(value: float | None) -> str:
+    return "not completed" if value is None else f"{value:.3f} s"
+
+
+def _report_incomplete(summary: dict[str, Any], label: str = "") -> None:
+    """Say on stdout (in the summary) and on stderr why a run did not complete."""
+    for reason in summary["incomplete_reasons"]:
+        print(f"  NOT COMPLETED: {label}{reason}")
+        _warn(f"{label}{reason}")
 
 
 def _print_run(result: analysis.Result) -> None:
@@ -112,13 +117,13 @@ def _print_run(result: analysis.Result) -> None:
     rows = [
         ("extension time", _ms(s["extension_time_s"])),
         ("retraction time", _ms(s["retraction_time_s"])),
-        ("cycle time", f"{s['cycle_time_s']:.3f} s"),
+        ("cycle time", _seconds(s["cycle_time_s"])),
         ("supply air", f"{1e3 * s['supply_air_kg']:.4g} g = {s['supply_air_nl']:.4g} NL"),
         ("supply exergy", f"{s['supply_exergy_j']:.4g} J"),
     ]
     for label, text in rows:
         print(f"  {label:<16} {text}")
-    _report_timeouts(s)
+    _report_incomplete(s)
 
 
 def _print_compare(plain: analysis.Result, bridging: analysis.Result,
@@ -128,11 +133,15 @@ def _print_compare(plain: analysis.Result, bridging: analysis.Result,
     def ms(v: float | None) -> str:
         return "-" if v is None else f"{1e3 * v:.1f}"
 
+    def sec(v: float | None) -> str:
+        return "-" if v is None else f"{v:.3f}"
+
     rows = [
         ("scenario", sp["scenario"], sb["scenario"]),
+        ("completed", "yes" if sp["completed"] else "NO", "yes" if sb["completed"] else "NO"),
         ("extension time [ms]", ms(sp["extension_time_s"]), ms(sb["extension_time_s"])),
         ("retraction time [ms]", ms(sp["retraction_time_s"]), ms(sb["retraction_time_s"])),
-        ("cycle time [s]", f"{sp['cycle_time_s']:.3f}", f"{sb['cycle_time_s']:.3f}"),
+        ("cycle time [s]", sec(sp["cycle_time_s"]), sec(sb["cycle_time_s"])),
         ("supply air [g]", f"{1e3 * sp['supply_air_kg']:.4g}",
          f"{1e3 * sb['supply_air_kg']:.4g}"),
         ("supply air [NL]", f"{sp['supply_air_nl']:.4g}", f"{sb['supply_air_nl']:.4g}"),
@@ -144,12 +153,16 @@ def _print_compare(plain: analysis.Result, bridging: analysis.Result,
     print(f"{'':<{w1}}  {'plain':>{w2}}  {'bridging':>{w3}}")
     for label, a, b in rows:
         print(f"{label:<{w1}}  {a:>{w2}}  {b:>{w3}}")
-    print(
-        f"saving: {summary['saving_percent']:.1f} % of supply air "
-        f"({1e3 * summary['saving_kg']:.4g} g = {summary['saving_nl']:.4g} NL per cycle)"
-    )
-    _report_timeouts(sp, "plain run: ")
-    _report_timeouts(sb, "bridging run: ")
+    if summary["saving_percent"] is None:
+        print("saving: not computed, a run did not complete (a saving compares two finished "
+              "cycles)")
+    else:
+        print(
+            f"saving: {summary['saving_percent']:.1f} % of supply air "
+            f"({1e3 * summary['saving_kg']:.4g} g = {summary['saving_nl']:.4g} NL per cycle)"
+        )
+    _report_incomplete(sp, "plain run: ")
+    _report_incomplete(sb, "bridging run: ")
 
 
 # --- commands ---------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .analysis import saving_figures
 from .batch import run_scenarios
 from .params import ParameterError, System
 from .scenario import ScenarioError
@@ -61,12 +62,12 @@ def _points(strategies: list[Strategy], system: System, options: SolverOptions,
             for key in ("cycle_time_s", "extension_time_s", "retraction_time_s",
                         "supply_air_kg", "supply_air_nl", "bridge_air_kg"):
                 row[key] = r[key]
-            row["completed"] = not r["timed_out_steps"] or \
-                set(r["timed_out_steps"]) <= {"bridge"}
-            m0 = baseline["supply_air_kg"]
-            row["saving_percent"] = 100.0 * (m0 - r["supply_air_kg"]) / m0
+            row["completed"] = bool(r["completed"])
+            row["incomplete_reasons"] = "; ".join(r["incomplete_reasons"])
+            row["saving_percent"] = saving_figures(baseline, r)["saving_percent"]
         else:
             row["completed"] = False
+            row["incomplete_reasons"] = r["status"]
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -79,6 +80,9 @@ def baseline_run(system: System | None = None, options: SolverOptions | None = N
     row = table.iloc[0]
     if row["status"] != "ok":
         raise ScenarioError(f"the cycle without bridging failed: {row['status']}")
+    if not row["completed"]:
+        raise ScenarioError("the cycle without bridging did not complete, so no saving can "
+                            f"be measured against it: {'; '.join(row['incomplete_reasons'])}")
     return dict(row)
 
 

@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from .analysis import Result, normal_litres
+from .analysis import Result, normal_litres, saving_figures
 
 PLAIN_COLOR = "tab:blue"
 BRIDGING_COLOR = "tab:orange"
@@ -107,10 +107,13 @@ def plot_run(result: Result, path: str | os.PathLike[str]) -> None:
     for ax in axes:
         ax.grid(True, lw=0.3)
     s = result.summary
-    fig.suptitle(
-        f"{result.scenario.name}: supply air {s['supply_air_nl']:.3g} NL per cycle, "
-        f"cycle time {s['cycle_time_s']:.3g} s"
-    )
+    if s["completed"]:
+        fig.suptitle(f"{result.scenario.name}: supply air {s['supply_air_nl']:.3g} NL, "
+                     f"cycle time {s['cycle_time_s']:.3g} s")
+    else:
+        fig.suptitle(f"{result.scenario.name}: NOT COMPLETED, {s['incomplete_reasons'][0]}\n"
+                     f"supply air {s['supply_air_nl']:.3g} NL in {s['duration_s']:.3g} s",
+                     color="tab:red")
     _save(fig, path)
 
 
@@ -120,13 +123,6 @@ def _stroke_air(summary: dict[str, Any], R: float) -> tuple[float, float, float]
     ret = normal_litres(summary["supply_air_retraction_kg"], R)
     total = normal_litres(summary["supply_air_kg"], R)
     return ext, ret, total - ext - ret
-
-
-def saving_percent(plain: Result, bridging: Result) -> float:
-    """Supply air saved by the bridging run, in percent of the plain run's."""
-    m_plain = plain.summary["supply_air_kg"]
-    m_bridge = bridging.summary["supply_air_kg"]
-    return 100.0 * (m_plain - m_bridge) / m_plain if m_plain else 0.0
 
 
 def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) -> None:
@@ -188,16 +184,24 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
     ax_bar.set_xticks(xpos, [label for label, _, _ in runs])
     ax_bar.set_ylabel("supply air per cycle [NL]")
     ax_bar.set_ylim(0.0, 1.25 * max(max(totals), float(bottom.max()), 1e-12))
-    saving = saving_percent(plain, bridging)
-    ax_bar.set_title(f"saving {saving:.1f} %\n({totals[0] - totals[1]:.3g} NL per cycle)",
-                     fontsize=11)
+    saving = saving_figures(plain.summary, bridging.summary)
+    if saving["saving_percent"] is None:
+        ax_bar.set_title("saving not computed:\na run did not complete", fontsize=11,
+                         color="tab:red")
+    else:
+        ax_bar.set_title(f"saving {saving['saving_percent']:.1f} %\n"
+                         f"({saving['saving_nl']:.3g} NL per cycle)", fontsize=11)
     keys = [Patch(facecolor="white", edgecolor="k", hatch=h, label=n)
             for n, h in zip(names, hatches, strict=True)]
     ax_bar.legend(handles=keys, loc="upper right", fontsize=7)
-    fig.suptitle(
-        f"{plain.scenario.name} vs {bridging.scenario.name}: supply air with and without "
-        "bridging"
-    )
+    title = (f"{plain.scenario.name} vs {bridging.scenario.name}: supply air with and "
+             "without bridging")
+    late = [f"{label} run: {r}" for label, res, _ in runs
+            for r in res.summary["incomplete_reasons"]]
+    if late:
+        fig.suptitle(f"{title}\nNOT COMPLETED, {late[0]}", color="tab:red")
+    else:
+        fig.suptitle(title)
     _save(fig, path)
 
 

@@ -126,8 +126,11 @@ class StepRecord:
     t_start: float
     t_end: float
     ended_by: str
+    """``duration``, ``condition`` or ``timeout``."""
     y_start: np.ndarray
     y_end: np.ndarray
+    d_start: np.ndarray
+    """The discrete state (modes, commands) when the step began."""
 
 
 class _Run:
@@ -501,6 +504,7 @@ def drive(run: Any, system: System, scenario: Scenario) -> None:
             run.command(math.nan if step.valve is None else step.valve,
                         -1 if step.bridge is None else int(step.bridge))
         y_start = run.y.copy()
+        d_start = run.d.copy()
         t_start = run.t
         cond = None
         if step.until is not None:
@@ -519,7 +523,7 @@ def drive(run: Any, system: System, scenario: Scenario) -> None:
         ended_by = "duration" if cond is None else ("condition" if hit else "timeout")
         run.record_point()
         run.steps.append(StepRecord(index, step.name, step.phase, t_start, run.t, ended_by,
-                                    y_start, run.y.copy()))
+                                    y_start, run.y.copy(), d_start))
 
 
 def integrate_scenario(system: System, scenario: Scenario, options: SolverOptions) -> _Run:

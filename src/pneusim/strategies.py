@@ -16,8 +16,9 @@ speed        the speed, after rising above it, falls below ``switch``  m/s
 ===========  ========================================================  =================
 
 Every bridging phase also ends at ``timeout`` (s), so a rule that never fires (the piston
-stalls short of the switch position) cannot hang the cycle; the stroke then completes on
-the valve. With ``retract_bridge`` seconds > 0 the retraction begins with a bridging phase
+stalls short of the switch position) cannot hang the cycle; such a run finishes on the
+valve but is reported as not completed (its extension timed out), and no saving is made
+of it. With ``retract_bridge`` seconds > 0 the retraction begins with a bridging phase
 too: the piston rests against its stop while chamber 1's air fills chamber 2 (the net
 force of equal pressures still extends, since ``A1 > A2``), then the valve retracts.
 

@@ -1,0 +1,116 @@
+"""A run that did not finish says so in every output, and no saving is made of it."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+
+import pytest
+
+import pneusim
+from pneusim import optimise
+from pneusim.cli import main
+from pneusim.strategies import Strategy
+
+RTOL = pneusim.SolverOptions(rtol=1e-4)
+
+
+def _cli(args: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(args)
+    return rc, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def never_switching(tmp_path_factory):
+    """``compare --strategy speed --switch 5``: the piston never reaches 5 m/s."""
+    out = tmp_path_factory.mktemp("speed") / "out"
+    rc, stdout, stderr = _cli(["compare", "--strategy", "speed", "--switch", "5", "--out",
+                               str(out), "--set", "solver.rtol=1e-4"])
+    assert rc == 0, stderr
+    return out, stdout, stderr
+
+
+def test_a_timed_out_bridging_phase_makes_the_extension_time_null(never_switching):
+    out, _, _ = never_switching
+    bridged = json.loads((out / "bridging" / "summary.json").read_text())
+    assert bridged["completed"] is False
+    assert bridged["extension_status"] == "timed out"
+    assert bridged["extension_time_s"] is None
+    assert bridged["cycle_time_s"] is None
+    assert bridged["timed_out_steps"] == ["bridge"]
+    assert "step 'bridge' reached its timeout of 5 s before 'speed falls_below 5'" in \
+        bridged["incomplete_reasons"][0]
+    # the run itself is kept whole: its duration and air are reported
+    assert bridged["duration_s"] > 5.0 and bridged["supply_air_kg"] > 0.0
+
+
+def test_no_saving_is_made_of_a_run_that_did_not_complete(never_switching):
+    out, stdout, stderr = never_switching
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is False
+    assert summary["saving_percent"] is None
+    assert summary["saving_kg"] is None and summary["saving_nl"] is None
+    assert summary["bridging_extension_time_s"] is None
+    assert summary["incomplete_reasons"][0].startswith("bridging run: the extension timed out")
+    assert "saving: not computed" in stdout
+    assert "NOT COMPLETED: bridging run: the extension timed out" in stdout
+    assert "5000" not in stdout and "%" not in stdout.split("saving:")[1]
+    assert "warning: bridging run: the extension timed out" in stderr
+
+
+def test_a_stroke_that_cannot_start_is_not_performed_rather_than_instant(tmp_path):
+    # 100 kN against the extension: the piston never leaves the retracted end, so the
+    # retraction's end condition holds from the start; it must not read 0.0 s.
+    rc, stdout, _ = _cli(["run", "--set", "load.F_L=1e5", "--set", "solver.rtol=1e-4",
+                          "--out", str(tmp_path / "o")])
+    assert rc == 0
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["extension_status"] == "timed out"
+    assert s["retraction_status"] == "not performed"
+    assert s["retraction_time_s"] is None and s["cycle_time_s"] is None
+    assert any("retraction was not performed: its end 'x <= retracted + 0.0005' already "
+               "held when it began" in r for r in s["incomplete_reasons"])
+    assert "0.0 ms" not in stdout
+    assert "retraction time  not completed" in stdout
+
+
+def test_a_supply_too_weak_to_retract_has_no_cycle_time():
+    system = pneusim.System().with_overrides({"supply.Ps": 1.2e5})
+    s = pneusim.simulate(system, pneusim.reference_task(), RTOL).summary
+    assert s["completed"] is False
+    assert s["cycle_time_s"] is None and s["extension_time_s"] is None
+
+
+def test_a_bridge_that_carries_the_whole_stroke_still_completes_it():
+    # Bridging over the whole stroke: the extend step's end holds when it begins, but the
+    # stroke began at the retracted end, so it was performed (by the bridging phase).
+    s = pneusim.simulate(scenario=Strategy("position", 1.0).scenario(), options=RTOL).summary
+    assert s["completed"] is True
+    assert s["extension_status"] == "completed"
+    assert 0.3 < s["extension_time_s"] < 2.0
+
+
+def test_a_crossing_condition_that_has_not_fired_is_not_taken_as_held():
+    # 'speed falls_below 0.3' is >= 0 as an event value at rest, but it has not happened.
+    s = pneusim.simulate(scenario=Strategy("speed", 0.3).scenario(), options=RTOL).summary
+    assert s["completed"] is True and s["extension_time_s"] > 0.0
+
+
+def test_trade_off_rows_of_runs_that_did_not_complete_have_no_saving():
+    curve = optimise.trade_off(base=Strategy("speed", 1.0), switches=[0.3, 5.0],
+                               options=RTOL)
+    ok, late = curve.iloc[0], curve.iloc[1]
+    assert bool(ok["completed"]) and ok["saving_percent"] > 0.0
+    assert not bool(late["completed"])
+    assert math.isnan(late["saving_percent"])
+    assert "timed out" in late["incomplete_reasons"]
+
+
+def test_the_optimiser_refuses_a_baseline_that_does_not_complete():
+    system = pneusim.System().with_overrides({"supply.Ps": 1.2e5})
+    with pytest.raises(pneusim.ScenarioError, match="without bridging did not complete"):
+        optimise.optimise_switch(2.0, system, options=RTOL)
