@@ -29,18 +29,13 @@ wrapper as :class:`~pneusim.solver.SimulationError`.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import sys
-from pathlib import Path
 
 import numpy as np
-from numba import config as numba_config
-from numba import njit
 
 from . import bridging_valve, friction
 from . import system as sysm
+from ._cache import announce, compiled, recovering
 from .params import System
 from .scenario import Scenario
 from .solver import SolverOptions, StepRecord, state_scales
@@ -57,34 +52,6 @@ from .system import (
     NY,
 )
 from .tubes import WAVE_H_MIN, WAVE_STEP
-
-
-def cache_dir() -> Path:
-    """Where the compiled engine is cached: one folder per version of the compiled source.
-
-    numba checks only the file of a cached function for changes, not the modules whose
-    functions it compiled in; keying the folder on a hash of every source file of the
-    package that holds compiled code (``@jitable`` or ``@njit``) makes an edited or
-    upgraded model compile afresh, while edits elsewhere (controllers, analysis, the command
-    line) keep the cache. ``PNEUSIM_CACHE_DIR`` sets the parent folder (default: the user's
-    cache folder).
-    """
-    src = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for f in sorted(src.glob("*.py")):
-        text = f.read_bytes()
-        if b"@jitable" in text or b"@njit" in text or f.name == "_jit.py":
-            digest.update(f.name.encode())
-            digest.update(text)
-    base = os.environ.get("PNEUSIM_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
-        "pneusim")
-    return Path(base) / f"engine-{digest.hexdigest()[:16]}"
-
-
-CACHE_DIR = cache_dir()
-_numba_cache_dir = numba_config.CACHE_DIR
-numba_config.CACHE_DIR = str(CACHE_DIR)  # read by each @njit(cache=True) below
 
 GAMMA = 2.0 - math.sqrt(2.0)
 DG = 0.5 * GAMMA
@@ -113,7 +80,7 @@ REASONS = {
     E_CHATTER: "switching without end (chattering)",
 }
 
-@njit(cache=True)
+@compiled()
 def _wnorm(v: np.ndarray, w: np.ndarray) -> float:
     s = 0.0
     for i in range(v.size):
@@ -122,7 +89,7 @@ def _wnorm(v: np.ndarray, w: np.ndarray) -> float:
     return math.sqrt(s / v.size)
 
 
-@njit(cache=True)
+@compiled()
 def _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
     """Forward-difference Jacobian of the right-hand side over the feedback states."""
     for j in range(NY):
@@ -136,7 +103,7 @@ def _jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
         yp[j] = y[j]
 
 
-@njit(cache=True)
+@compiled()
 def _newton_matrix(J, h, Minv_dd, C):
     """Inverse of ``I - DG h J``, using its block form (quadrature columns are zero).
 
@@ -153,7 +120,7 @@ def _newton_matrix(J, h, Minv_dd, C):
             C[i, j] = DG * h * J[N_DYN + i, j]
 
 
-@njit(cache=True)
+@compiled()
 def _solve(Minv_dd, C, r, x):
     """``x = (I - DG h J)^-1 r`` with the stored block inverse."""
     for i in range(N_DYN):
@@ -168,7 +135,7 @@ def _solve(Minv_dd, C, r, x):
         x[N_DYN + i] = s
 
 
-@njit(cache=True)
+@compiled()
 def _hermite(s, h, y0, f0, y1, f1, out):
     """Cubic Hermite interpolant at ``t0 + s h`` (held bodies stay exactly put)."""
     s2 = s * s
@@ -185,7 +152,7 @@ def _hermite(s, h, y0, f0, y1, f1, out):
         out[2] = y0[2]
 
 
-@njit(cache=True)
+@compiled()
 def _newton(ts, x, b, h, k, d, ht, hw, hn, Minv, C, wt, fx, out, r, delta):
     """Solve ``x = b + DG h f(ts, x)`` by simplified Newton, in place; ``(converged, iters)``.
 
@@ -211,7 +178,7 @@ def _newton(ts, x, b, h, k, d, ht, hw, hn, Minv, C, wt, fx, out, r, delta):
     return False, NEWTON_MAXIT
 
 
-@njit(cache=True)
+@compiled()
 def _events(y, k, d, sig, sign, thr, g):
     sysm.body_events(y, k, d, g)
     if sig >= 0:
@@ -220,7 +187,7 @@ def _events(y, k, d, sig, sign, thr, g):
         g[N_EV - 1] = friction.INACTIVE
 
 
-@njit(cache=True)
+@compiled()
 def _check(y):
     """Status of a state: finite, with air (so pressure) and energy (so temperature) left."""
     for i in range(y.size):
@@ -233,7 +200,7 @@ def _check(y):
     return OK
 
 
-@njit(cache=True)
+@compiled()
 def _store_waves(t, ht, hw, hn, w, tau_keep):
     """Append the waves ``w`` sent at ``t``; trim or grow the history when it is full.
 
@@ -268,7 +235,7 @@ def _store_waves(t, ht, hw, hn, w, tau_keep):
     return ht, hw, hn + 1
 
 
-@njit(cache=True)
+@compiled()
 def _record(t, y, k, d, ht, hw, hn, step, rec_t, rec_y, rec_o, rec_d, rec_s, nrec, dy, out):
     """Append one output row; returns the (possibly grown) arrays and the new count."""
     if nrec == rec_t.size:
@@ -293,7 +260,7 @@ def _record(t, y, k, d, ht, hw, hn, step, rec_t, rec_y, rec_o, rec_d, rec_s, nre
     return rec_t, rec_y, rec_o, rec_d, rec_s, nrec + 1
 
 
-@njit(cache=True)
+@compiled()
 def _record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec_t, rec_y,
                  rec_o, rec_d, rec_s, nrec, yp, dy, out):
     """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite)."""
@@ -315,13 +282,13 @@ J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ = rang
 N_J = 9
 
 
-@njit(cache=True)
+@compiled(entry=True)
 def _command(t, y, d, k, u, bridge):
     """Compiled :func:`pneusim.system.set_commands`."""
     sysm.set_commands(t, y, d, k, u, bridge)
 
 
-@njit(cache=True)
+@compiled(entry=True)
 def _record_point(k, y, d, sv, iv, ht, hw, step, rec_t, rec_y, rec_o, rec_d, rec_s):
     """Record the present point unless it is recorded already; returns the arrays."""
     nrec = iv[J_NREC]
@@ -336,7 +303,7 @@ def _record_point(k, y, d, sv, iv, ht, hw, step, rec_t, rec_y, rec_o, rec_d, rec
     return rec_t, rec_y, rec_o, rec_d, rec_s
 
 
-@njit(cache=True, nogil=True)
+@compiled(entry=True, nogil=True)
 def integrate_span(k, y, d, sv, iv, ht, hw, sig, sign, thr, level, t_end, step, rtol, atol,
                    scale, max_step, dt_out, max_steps, record, rec_t, rec_y, rec_o, rec_d,
                    rec_s, y_fail):
@@ -630,14 +597,33 @@ class CompiledRun:
                  record: bool = True) -> None:
         from .solver import _Run, drive
 
-        ref = _Run(system, scenario, options)  # initial state and constants, shared
+        self._ref = _Run(system, scenario, options)  # initial state and constants, shared
         self.system = system
-        self.k = k = ref.k
+        self.k = self._ref.k
+        self.record = record
+        self.options = options
+        self.scale = state_scales(self.k)
+        self.atol = options.rtol * self.scale
+        self.max_step = self._ref.max_step
+        self._start()
+        announce()
+        recovering(lambda: drive(self, system, scenario), self._start)
+        nrec = int(self.iv[J_NREC])
+        self.rows_t, self.rows_y, self.rows_o, self.rows_d, self.rows_step = (
+            a[:nrec] for a in self.rec)
+        self.n_steps = int(self.iv[J_NSTEPS])
+        self.n_events = int(self.iv[J_NEVENTS])
+        self.n_fev = int(self.iv[J_NFEV])
+        self.n_jev = int(self.iv[J_NJEV])
+        self.n_rejected = int(self.iv[J_NREJ])
+        self.history_rows = int(self.ht.size)
+
+    def _start(self) -> None:
+        """Put the run at its initial state, with empty history and records."""
+        ref, k = self._ref, self.k
         self.y0 = ref.y0.copy()
         self.y = ref.y0.copy()
         self.d = ref.d.copy()
-        self.record = record
-        self.options = options
         w0 = ref.hist.w[0].copy() if k.has_tube else np.zeros(1)
         self.ht = np.empty(1024)
         self.hw = np.empty((1024, w0.size))
@@ -650,27 +636,13 @@ class CompiledRun:
         self.iv = np.zeros(N_J, dtype=np.int64)
         self.iv[J_HN] = 1
         self.iv[J_NOUT] = 1
-        cap = 1024 if record else 1
+        cap = 1024 if self.record else 1
         self.rec = (np.empty(cap), np.empty((cap, NY)), np.empty((cap, NO)),
                     np.empty((cap, ND)), np.empty(cap, dtype=np.int64))
-        self.scale = state_scales(k)
-        self.atol = options.rtol * self.scale
-        self.max_step = ref.max_step
         self.y_fail = np.zeros(NY)
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list = []
-        _announce_compile()
-        drive(self, system, scenario)
-        nrec = int(self.iv[J_NREC])
-        self.rows_t, self.rows_y, self.rows_o, self.rows_d, self.rows_step = (
-            a[:nrec] for a in self.rec)
-        self.n_steps = int(self.iv[J_NSTEPS])
-        self.n_events = int(self.iv[J_NEVENTS])
-        self.n_fev = int(self.iv[J_NFEV])
-        self.n_jev = int(self.iv[J_NJEV])
-        self.n_rejected = int(self.iv[J_NREJ])
-        self.history_rows = int(self.ht.size)
 
     @property
     def t(self) -> float:
@@ -709,22 +681,3 @@ class CompiledRun:
                 reason = f"more than {opt.max_steps} integration steps"
             raise SimulationError(reason, float(self.sv[S_TFAIL]), self.y_fail.copy())
         return bool(hit)
-
-
-numba_config.CACHE_DIR = _numba_cache_dir  # leave numba's setting as it was
-
-_COMPILED_ONCE = False
-
-
-def _cached() -> bool:
-    """Whether the cache holds a compiled ``integrate_span`` for this source."""
-    return CACHE_DIR.is_dir() and any(CACHE_DIR.rglob("engine.integrate_span-*.nbi"))
-
-
-def _announce_compile() -> None:
-    """Say on stderr, once, that the engine is being compiled when no cache exists yet."""
-    global _COMPILED_ONCE
-    if not _COMPILED_ONCE and not getattr(integrate_span, "signatures", True) and not _cached():
-        print("pneusim: compiling the simulation engine (once; later runs load it from the "
-              "cache) ...", file=sys.stderr, flush=True)
-    _COMPILED_ONCE = True
