@@ -82,23 +82,25 @@ def evaluation_cost(system: pneusim.System, n: int) -> float:
     """Wall time of one compiled right-hand-side evaluation mid-extension, s."""
     from numba import njit
 
-    from pneusim import system as sysm
-    from pneusim.engine import J_HN, CompiledRun
+    from pneusim.engines import integrate
+    from pneusim.engines.compiled import J_HN
+    from pneusim.model import assembly
+    from pneusim.model.layout import I_V, I_X, NO, NY
 
     @njit
     def loop(n, t, y, k, d, ht, hw, hn):
-        dy = np.empty(sysm.NY)
-        out = np.empty(sysm.NO)
+        dy = np.empty(NY)
+        out = np.empty(NO)
         acc = 0.0
         for i in range(n):
-            y[sysm.I_X] += 1e-12 * (i % 3)
-            sysm.evaluate(t, y, k, d, ht, hw, hn, dy, out)
-            acc += dy[sysm.I_V]
+            y[I_X] += 1e-12 * (i % 3)
+            assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
+            acc += dy[I_V]
         return acc
 
     task = pneusim.Scenario("mid-extension", (pneusim.Step("extend", valve=1.0,
                                                            duration=0.05),))
-    run = CompiledRun(system, task, pneusim.SolverOptions(), record=False)
+    run = integrate(system, task, pneusim.SolverOptions(), record=False)
     args = (run.t, run.y.copy(), run.k, run.d, run.ht, run.hw, int(run.iv[J_HN]))
     loop(10, *args)
     best = float("inf")
@@ -112,7 +114,7 @@ def evaluation_cost(system: pneusim.System, n: int) -> float:
 def real_time_factor(quick: bool) -> None:
     """Section 2: simulated seconds per wall second, at three tolerances, and its bound."""
     from pneusim.analysis import summarise
-    from pneusim.engine import CompiledRun
+    from pneusim.engines import integrate
 
     print("\n2. Real-time factor of one compiled run of the reference task (no time series "
           "kept), and its error against a tight run")
@@ -126,8 +128,7 @@ def real_time_factor(quick: bool) -> None:
         print(f"   {label}: one evaluation of the right-hand side {cost * 1e6:.2f} us")
         for rtol in (1e-6, 1e-5, 1e-4):
             opt = pneusim.SolverOptions(rtol=rtol)
-            dt, run = best_time(lambda o=opt, s=system: CompiledRun(s, task, o, record=False),
-                                5)
+            dt, run = best_time(lambda o=opt, s=system: integrate(s, task, o, record=False), 5)
             s = summarise(system, task, run.steps, run.y0, run.y)
             err = max(abs(s[k] / tight[k] - 1) for k in KEYS) * 100
             print(f"     rtol {rtol:g}: {dt * 1e3:.2f} ms for {run.t:.3f} s simulated, "

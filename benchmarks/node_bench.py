@@ -21,9 +21,9 @@ import numpy as np
 from numba import njit
 
 import pneusim
-from pneusim import tubes
-from pneusim._jit import jitable
-from pneusim.orifice import signed_flow
+from pneusim.model import tubes
+from pneusim.model._jit import jitable
+from pneusim.model.orifice import signed_flow
 
 N_ARGS = 15
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pneusim.bridging_valve import bridge_flow, opening, ramp_end
+from pneusim.model.bridging_valve import bridge_flow, opening, ramp_end
 
 KAPPA = 1.4
 # eq. (9) for air, by hand (see test_orifice.py): C1, C2, p_cr

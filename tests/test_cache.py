@@ -1,7 +1,7 @@
 """The compiled engine's cache: never stale, never silent, never stuck on a damaged file.
 
 The fast tests compile a one-line function of their own through the same machinery
-(:mod:`pneusim._cache`) in fresh processes; the slow ones compile the whole engine in two
+(:mod:`pneusim.engines.cache`) in fresh processes; the slow ones compile the whole engine in two
 installations of the package in temporary folders.
 """
 
@@ -17,14 +17,14 @@ from pathlib import Path
 import pytest
 
 import pneusim
-from pneusim import _cache
+from pneusim.engines import cache as _cache
 
 PACKAGE = Path(pneusim.__file__).resolve().parent
 SRC = PACKAGE.parent
 NOTICE = "pneusim: compiling the simulation engine"
 
 TOY = """
-from pneusim._cache import compiled
+from pneusim.engines.cache import compiled
 
 @compiled(entry=True)
 def bump(x):
@@ -33,7 +33,7 @@ def bump(x):
 
 PROBE = """
 import sys
-from pneusim import _cache
+from pneusim.engines import cache as _cache
 import toy
 print("will_compile", _cache.will_compile(toy.bump))
 print("path", _cache._cache_path(toy.bump))
@@ -88,8 +88,8 @@ def test_with_no_writable_folder_caching_is_off_and_every_process_compiles(monke
     folder, note = _cache.choose_dir()
     assert folder is None and "every run compiles" in note and "PNEUSIM_CACHE_DIR" in note
     # what the engine then does: no cache file anywhere, a compile in every process
-    off = PROBE.replace("from pneusim import _cache\n",
-                        "from pneusim import _cache\n_cache.CACHE_DIR = None\n")
+    off = PROBE.replace("from pneusim.engines import cache as _cache\n",
+                        "from pneusim.engines import cache as _cache\n_cache.CACHE_DIR = None\n")
     (tmp_path / "mod").mkdir()
     (tmp_path / "mod" / "toy.py").write_text(TOY)
     for _ in range(2):
@@ -176,6 +176,18 @@ def _run(install: Path, out: Path, SCIPY: str = "", **env: str) -> tuple[dict, s
     return json.loads((out / "summary.json").read_text()), proc.stderr
 
 
+def _batch(install: Path, **env: str) -> str:
+    """Two variants of the reference task in a batch (no time series); its stderr."""
+    e = dict(os.environ, PYTHONPATH=str(install), **env)
+    code = ("from pneusim.batch import run_batch; "
+            "t = run_batch([{}, {'load.M_L': 3.0}]).summary; "
+            "assert (t.status == 'ok').all(), t.status")
+    proc = subprocess.run([sys.executable, "-c", code], env=e, capture_output=True, text=True,
+                          timeout=600, cwd=install)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stderr
+
+
 @pytest.mark.slow
 def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_path):
     # A caches in a writable folder; B, elsewhere, is told to use one it cannot write.
@@ -184,8 +196,12 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
     blocker.write_text("x")
     unwritable = {"PNEUSIM_CACHE_DIR": str(blocker / "cache"), "TMPDIR": str(tmp_path)}
     a, b = _install(tmp_path / "a"), _install(tmp_path / "b")
-    sa, err = _run(a, tmp_path / "oa", **cache)
+    # A batch keeps no time series: the recorder is not compiled, and not announced.
+    err = _batch(a, **cache)
     assert NOTICE in err
+    assert _batch(a, **cache) == ""
+    sa, err = _run(a, tmp_path / "oa", **cache)
+    assert NOTICE in err  # now the recorder compiles
     _, err = _run(a, tmp_path / "oa2", **cache)
     assert err == ""  # loaded, and nothing said
     sb, err = _run(b, tmp_path / "ob", **unwritable)

@@ -7,7 +7,7 @@ The expected rates are derived by hand from the balances written in MODEL.md:
 
 import pytest
 
-from pneusim.chambers import (
+from pneusim.model.chambers import (
     ISOTHERMAL,
     MODELS,
     POLYTROPIC,

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import pneusim
-from pneusim import analysis, cli, files
+from pneusim import analysis, cli, inputs, outputs
 from pneusim.cli import main
 from pneusim.params import parameter_table
 from pneusim.scenario import Scenario, Step
@@ -60,9 +60,9 @@ def files_under(path: Path) -> list[Path]:
 
 def check_csv(path: Path) -> None:
     lines = path.read_text().splitlines()
-    assert lines[0].split(",") == list(analysis.COLUMNS)
+    assert lines[0].split(",") == list(pneusim.COLUMNS)
     assert len(lines) > 2
-    assert all(len(line.split(",")) == len(analysis.COLUMNS) for line in lines[1:])
+    assert all(len(line.split(",")) == len(pneusim.COLUMNS) for line in lines[1:])
 
 
 def check_png(path: Path) -> None:
@@ -167,7 +167,7 @@ def test_params_lists_every_parameter(capsys: pytest.CaptureFixture[str]) -> Non
     lines = out.splitlines()
     assert lines[0].split() == ["key", "unit", "default", "range", "description"]
     keys = {line.split()[0] for line in lines[1:] if line.strip()}
-    for row in parameter_table() + files.option_table():
+    for row in parameter_table() + inputs.option_table():
         assert row["key"] in keys
     cyl = next(line for line in lines if line.startswith("cylinder.D "))
     assert "m" in cyl.split() and "0.032" in cyl and "> 0" in cyl and "bore" in cyl
@@ -371,7 +371,7 @@ def test_unwritable_output_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(cli.analysis, "simulate", lambda *a: dwell_result)
-    monkeypatch.setattr(files, "write_csv", disk_full)
+    monkeypatch.setattr(outputs, "write_csv", disk_full)
     out = tmp_path / "out"
     assert main(["run", "--out", str(out)]) == 1
     err = capsys.readouterr().err.splitlines()

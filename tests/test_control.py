@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import pneusim
-from pneusim import system as S
 from pneusim.control import Command, Controller, ControllerError
 from pneusim.controllers import PID, Hold, MinimumJerk, StateFeedback
+from pneusim.model import layout as lay
 from pneusim.optimise import frontier, frontier_gain, optimise_switch, pareto, trade_off
 from pneusim.scenario import Initial, Scenario, ScenarioError, Step
 from pneusim.strategies import Strategy
@@ -139,7 +139,7 @@ def test_a_controlled_step_ends_on_its_condition_between_samples():
     r = pneusim.simulate(REF, sc)
     step = r.steps[0]
     assert step.ended_by == "condition"
-    assert step.y_end[S.I_X] == pytest.approx(0.0, abs=1e-9)
+    assert step.y_end[lay.I_X] == pytest.approx(0.0, abs=1e-9)
     assert abs(step.t_end / 5e-3 - round(step.t_end / 5e-3)) > 1e-3  # not on a sample
 
 
@@ -163,9 +163,9 @@ def test_air_is_conserved_with_every_controller(name, make, initial):
     balance = (held - held.iloc[0]) - (d.m_sup - d.m_ex)
     assert np.abs(balance).max() < 1e-6 * held.max()
     scale = d.m1.max()
-    assert d.m1.iloc[-1] == pytest.approx(d.m1.iloc[0] + y[S.I_MIN1] - y[S.I_MBR],
+    assert d.m1.iloc[-1] == pytest.approx(d.m1.iloc[0] + y[lay.I_MIN1] - y[lay.I_MBR],
                                           abs=1e-6 * scale)
-    assert d.m2.iloc[-1] == pytest.approx(d.m2.iloc[0] + y[S.I_MIN2] + y[S.I_MBR],
+    assert d.m2.iloc[-1] == pytest.approx(d.m2.iloc[0] + y[lay.I_MIN2] + y[lay.I_MBR],
                                           abs=1e-6 * scale)
     assert d.m_sup.iloc[-1] > 1e-5  # the controller did move air
 

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from pneusim.control_valve import area_ex, area_in, port_area, spool_force
+from pneusim.model.control_valve import area_ex, area_in, port_area, spool_force
 from pneusim.params import Valve
 
 N_H = 6

@@ -12,7 +12,7 @@ import math
 
 import pytest
 
-from pneusim.cylinder import net_force, pressure_force, volumes, wall_areas
+from pneusim.model.cylinder import net_force, pressure_force, volumes, wall_areas
 from pneusim.params import Cylinder
 
 D, d, L = 0.032, 0.012, 0.200

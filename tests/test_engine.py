@@ -70,12 +70,12 @@ def test_a_failing_variant_is_reported_and_the_batch_goes_on():
 def test_a_long_dwell_keeps_the_delay_history_bounded():
     # 20 s of dwell at about 1.7 ms per step is ~12,000 steps; the history keeps only what
     # the delay needs (a few steps), so it never grows past its first allocation.
-    from pneusim.engine import CompiledRun
+    from pneusim.engines import integrate
 
     task = Scenario("dwell", (Step("extend", "extend", valve=1.0,
                                    until="x >= extended - 0.0005"),
                               Step("dwell", "dwell", duration=20.0)))
-    run = CompiledRun(pneusim.System(), task, pneusim.SolverOptions(), record=False)
+    run = integrate(pneusim.System(), task, pneusim.SolverOptions(), record=False)
     assert run.n_steps > 5000
     assert run.history_rows == 1024
     assert run.steps[0].t_end == pytest.approx(0.1426, rel=1e-2)

@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pneusim import analysis, files
-from pneusim.files import UNITS, InputError
+import pneusim
+from pneusim import analysis, inputs, outputs, units
+from pneusim.engines.options import SolverOptions
+from pneusim.errors import InputError
 from pneusim.params import ParameterError, System, parameter_table
 from pneusim.scenario import BUILTIN, Condition, Initial, Scenario, Step
-from pneusim.solver import SolverOptions
+from pneusim.units import UNITS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -72,13 +74,13 @@ def one_line(exc: pytest.ExceptionInfo) -> str:
     ],
 )
 def test_quantity_hand_values(text: str, si: str, expected: float) -> None:
-    assert files.quantity(text, si) == pytest.approx(expected, rel=1e-12)
+    assert units.quantity(text, si) == pytest.approx(expected, rel=1e-12)
 
 
 def test_gauge_uses_the_given_ambient() -> None:
-    assert files.quantity("6 barg", "Pa", ambient=1.0e5) == pytest.approx(7.0e5)
+    assert units.quantity("6 barg", "Pa", ambient=1.0e5) == pytest.approx(7.0e5)
     with pytest.raises(ValueError, match="gauge"):
-        files.quantity("6 barg", "Pa", ambient=None)
+        units.quantity("6 barg", "Pa", ambient=None)
 
 
 @pytest.mark.parametrize(
@@ -93,19 +95,19 @@ def test_gauge_uses_the_given_ambient() -> None:
 )
 def test_quantity_refuses(text: str, si: str, match: str) -> None:
     with pytest.raises(ValueError, match=match):
-        files.quantity(text, si)
+        units.quantity(text, si)
 
 
 def test_every_parameter_unit_is_known_as_si() -> None:
-    units = {row["unit"] for row in parameter_table() + files.option_table()} - {"-"}
-    for unit in units:
+    wanted = {row["unit"] for row in parameter_table() + inputs.option_table()} - {"-"}
+    for unit in wanted:
         assert unit in UNITS, unit
-        assert UNITS[unit] == files.Unit(unit, 1.0), unit
+        assert UNITS[unit] == units.Unit(unit, 1.0), unit
 
 
 def test_solver_options_table_matches_solver_options() -> None:
-    assert set(files.SOLVER_OPTIONS) == {f.name for f in dataclasses.fields(SolverOptions)}
-    rows = {r["key"]: r for r in files.option_table()}
+    rows = {r["key"]: r for r in inputs.option_table()}
+    assert set(rows) == {f"solver.{f.name}" for f in dataclasses.fields(SolverOptions)}
     assert rows["solver.rtol"]["default"] == SolverOptions().rtol
 
 
@@ -133,7 +135,7 @@ max_step = "1 ms"
 max_steps = 1e5
 method = "BDF"
 """)
-    over = files.load_parameters(path)
+    over = inputs.load_parameters(path)
     assert over == {
         "cylinder.D": 0.04,
         "cylinder.L": pytest.approx(0.3),
@@ -150,7 +152,7 @@ method = "BDF"
         "solver.method": "BDF",
     }
     assert isinstance(over["solver.max_steps"], int)
-    system, options = files.build(over)
+    system, options = inputs.build(over)
     assert system.cylinder.D == 0.04
     assert system.supply.Ps == pytest.approx(701325.0)
     assert options.rtol == 1e-5 and options.max_steps == 100000 and options.method == "BDF"
@@ -158,22 +160,22 @@ method = "BDF"
 
 def test_gauge_refers_to_the_files_own_ambient(tmp_path: Path) -> None:
     path = write(tmp_path, "p.toml", '[supply]\nPs = "6 barg"\n[ambient]\nPa = "1 bar"\n')
-    assert files.load_parameters(path)["supply.Ps"] == pytest.approx(7.0e5)
+    assert inputs.load_parameters(path)["supply.Ps"] == pytest.approx(7.0e5)
 
 
 def test_gauge_refers_to_the_base_ambient(tmp_path: Path) -> None:
     path = write(tmp_path, "p.toml", '[supply]\nPs = "6 barg"\n')
     base = System().with_overrides({"ambient.Pa": 0.9e5})
-    assert files.load_parameters(path, base)["supply.Ps"] == pytest.approx(6.9e5)
+    assert inputs.load_parameters(path, base)["supply.Ps"] == pytest.approx(6.9e5)
 
 
 def test_empty_parameter_file(tmp_path: Path) -> None:
-    assert files.load_parameters(write(tmp_path, "p.toml", "")) == {}
+    assert inputs.load_parameters(write(tmp_path, "p.toml", "")) == {}
 
 
 def test_utf8_bom_accepted(tmp_path: Path) -> None:
     path = write(tmp_path, "p.toml", "\ufeff[cylinder]\nD = 0.04\n".encode())
-    assert files.load_parameters(path) == {"cylinder.D": 0.04}
+    assert inputs.load_parameters(path) == {"cylinder.D": 0.04}
 
 
 @pytest.mark.parametrize(
@@ -205,7 +207,7 @@ def test_utf8_bom_accepted(tmp_path: Path) -> None:
 def test_load_parameters_errors(tmp_path: Path, text: str, needles: list[str]) -> None:
     path = write(tmp_path, "bad.toml", text)
     with pytest.raises(InputError) as exc:
-        files.load_parameters(path)
+        inputs.load_parameters(path)
     message = one_line(exc)
     assert message.startswith(f"{path}: ")
     for needle in needles:
@@ -214,19 +216,19 @@ def test_load_parameters_errors(tmp_path: Path, text: str, needles: list[str]) -
 
 def test_load_parameters_missing_file(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="no such file") as exc:
-        files.load_parameters(tmp_path / "nope.toml")
+        inputs.load_parameters(tmp_path / "nope.toml")
     assert "nope.toml" in one_line(exc)
 
 
 def test_load_parameters_directory(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="directory"):
-        files.load_parameters(tmp_path)
+        inputs.load_parameters(tmp_path)
 
 
 def test_load_parameters_not_utf8(tmp_path: Path) -> None:
     path = write(tmp_path, "latin1.toml", '[cylinder]\nD = "32 mm" # \xe9\n'.encode("latin-1"))
     with pytest.raises(InputError, match="not UTF-8") as exc:
-        files.load_parameters(path)
+        inputs.load_parameters(path)
     assert "latin1.toml" in one_line(exc)
 
 
@@ -242,12 +244,12 @@ def test_input_error_is_a_value_error() -> None:
      ("32 mm", "32 mm"), ("isothermal", "isothermal")],
 )
 def test_parse_value(text: str, value: object) -> None:
-    got = files.parse_value(text)
+    got = inputs.parse_value(text)
     assert got == value and type(got) is type(value)
 
 
 def test_parse_set() -> None:
-    over = files.parse_set(["cylinder.D=40 mm", "supply.Ps = 6 barg", "chamber.model=polytropic",
+    over = inputs.parse_set(["cylinder.D=40 mm", "supply.Ps = 6 barg", "chamber.model=polytropic",
                             "solver.rtol=1e-7", "valve.n_h=4", "cylinder.D=0.05"])
     assert over == {
         "cylinder.D": 0.05,
@@ -260,9 +262,9 @@ def test_parse_set() -> None:
 
 def test_parse_set_layers_on_a_base() -> None:
     base = System().with_overrides({"cylinder.D": 0.05})
-    assert files.parse_set(["cylinder.d=40mm"], base) == {"cylinder.d": pytest.approx(0.04)}
+    assert inputs.parse_set(["cylinder.d=40mm"], base) == {"cylinder.d": pytest.approx(0.04)}
     with pytest.raises(InputError, match="must be below the bore"):
-        files.parse_set(["cylinder.d=40mm"])
+        inputs.parse_set(["cylinder.d=40mm"])
 
 
 @pytest.mark.parametrize(
@@ -272,7 +274,7 @@ def test_parse_set_layers_on_a_base() -> None:
         (["=3"], ["--set", "PART.NAME=VALUE"]),
         (["cylinder.Q=1"], ["--set", "cylinder.Q", "unknown parameter", "D, d"]),
         (["D=1"], ["--set", "'D'", "PART.NAME"]),
-        (["solver.atol=1"], ["--set", "solver.atol", "unknown solver option", "rtol"]),
+        (["solver.atol=1"], ["--set", "solver.atol", "unknown parameter", "rtol"]),
         (["cylinder.D=true"], ["--set", "cylinder.D = true", "expected a number"]),
         (["cylinder.D=7 bar"], ["--set", "cylinder.D", "measures Pa, not m"]),
         (["chamber.model=3"], ["--set", "chamber.model = '3'", "thermal"]),
@@ -281,21 +283,21 @@ def test_parse_set_layers_on_a_base() -> None:
 )
 def test_parse_set_errors(items: list[str], needles: list[str]) -> None:
     with pytest.raises(InputError) as exc:
-        files.parse_set(items)
+        inputs.parse_set(items)
     message = one_line(exc)
     for needle in needles:
         assert needle in message
 
 
 def test_build() -> None:
-    system, options = files.build({"cylinder.D": 0.04, "solver.rtol": 1e-5})
+    system, options = inputs.build({"cylinder.D": 0.04, "solver.rtol": 1e-5})
     assert system.cylinder.D == 0.04 and system.cylinder.d == System().cylinder.d
     assert options == dataclasses.replace(SolverOptions(), rtol=1e-5)
-    assert files.build({}) == (System(), SolverOptions())
+    assert inputs.build({}) == (System(), SolverOptions())
     with pytest.raises(ParameterError, match="cylinder.D"):
-        files.build({"cylinder.D": -1.0})
+        inputs.build({"cylinder.D": -1.0})
     with pytest.raises(ParameterError, match="solver.nope"):
-        files.build({"solver.nope": 1.0})
+        inputs.build({"solver.nope": 1.0})
 
 
 # --- scenario files -------------------------------------------------------------------
@@ -336,7 +338,7 @@ rtol = 1e-5
 
 
 def test_load_scenario(tmp_path: Path) -> None:
-    scenario, over = files.load_scenario(write(tmp_path, "task.toml", SCENARIO))
+    scenario, over = inputs.load_scenario(write(tmp_path, "task.toml", SCENARIO))
     assert over == {"cylinder.D": pytest.approx(0.04), "ambient.Pa": 1e5, "solver.rtol": 1e-5}
     assert scenario.name == "my-task"
     assert scenario.description == "bridge, extend, dwell"
@@ -360,7 +362,7 @@ T1 = "30 degC"
 [[steps]]
 duration = 0.1
 """)
-    scenario, over = files.load_scenario(path)
+    scenario, over = inputs.load_scenario(path)
     assert over == {}
     assert scenario.name == "quick"
     assert scenario.steps == (Step("step0", "other", duration=0.1),)
@@ -376,7 +378,7 @@ def test_readme_scenario_example_loads(tmp_path: Path) -> None:
     examples = [b.split("```")[0] for b in blocks if "[[steps]]" in b]
     assert examples, "the README documents the scenario format with an example"
     for i, text in enumerate(examples):
-        scenario, _ = files.load_scenario(write(tmp_path, f"readme{i}.toml", text))
+        scenario, _ = inputs.load_scenario(write(tmp_path, f"readme{i}.toml", text))
         assert scenario.steps
 
 
@@ -422,7 +424,7 @@ BAD_SCENARIOS = [
 def test_load_scenario_errors(tmp_path: Path, text: str, needles: list[str]) -> None:
     path = write(tmp_path, "bad.toml", text)
     with pytest.raises(InputError) as exc:
-        files.load_scenario(path)
+        inputs.load_scenario(path)
     message = one_line(exc)
     assert message.startswith(f"{path}: ")
     for needle in needles:
@@ -431,16 +433,16 @@ def test_load_scenario_errors(tmp_path: Path, text: str, needles: list[str]) -> 
 
 def test_resolve_scenario(tmp_path: Path) -> None:
     for name in BUILTIN:
-        scenario, over = files.resolve_scenario(name)
+        scenario, over = inputs.resolve_scenario(name)
         assert isinstance(scenario, Scenario) and scenario.name == name and over == {}
-    assert files.resolve_scenario("reference-bridging")[0].bridges
+    assert inputs.resolve_scenario("reference-bridging")[0].bridges
     path = write(tmp_path, "task.toml", SCENARIO)
-    assert files.resolve_scenario(path)[0].name == "my-task"
-    assert files.resolve_scenario(str(path))[0].name == "my-task"
+    assert inputs.resolve_scenario(path)[0].name == "my-task"
+    assert inputs.resolve_scenario(str(path))[0].name == "my-task"
     with pytest.raises(InputError, match="unknown scenario 'referenc'.*reference-bridging"):
-        files.resolve_scenario("referenc")
+        inputs.resolve_scenario("referenc")
     with pytest.raises(InputError, match="no such file"):
-        files.resolve_scenario(tmp_path / "missing.toml")
+        inputs.resolve_scenario(tmp_path / "missing.toml")
 
 
 # --- output ---------------------------------------------------------------------------
@@ -448,9 +450,9 @@ def test_resolve_scenario(tmp_path: Path) -> None:
 def test_jsonable() -> None:
     data = {"a": np.float64(1.5), "b": np.int64(3), "c": None, "d": math.nan, "e": [np.inf],
             "f": np.array([1.0, 2.0]), "g": np.bool_(True), 1: "x"}
-    assert files.jsonable(data) == {"a": 1.5, "b": 3, "c": None, "d": None, "e": [None],
+    assert outputs.jsonable(data) == {"a": 1.5, "b": 3, "c": None, "d": None, "e": [None],
                                     "f": [1.0, 2.0], "g": True, "1": "x"}
-    assert type(files.jsonable(np.int64(3))) is int
+    assert type(outputs.jsonable(np.int64(3))) is int
 
 
 @pytest.fixture(scope="module")
@@ -464,13 +466,13 @@ def short_results() -> tuple[analysis.Result, analysis.Result, dict]:
 
 def test_write_outputs_run(tmp_path: Path, short_results) -> None:
     plain, _, _ = short_results
-    written = files.write_outputs(plain, tmp_path / "out")
+    written = outputs.write_outputs(plain, tmp_path / "out")
     out = tmp_path / "out"
     assert sorted(p.name for p in out.iterdir()) == ["run.png", "summary.json",
                                                       "timeseries.csv"]
     assert set(written) == set(out.iterdir())
     header = (out / "timeseries.csv").read_text().splitlines()[0]
-    assert header.split(",") == list(analysis.COLUMNS)
+    assert header.split(",") == list(pneusim.COLUMNS)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["supply_air_kg"] == pytest.approx(plain.summary["supply_air_kg"])
     assert summary["retraction_time_s"] is None
@@ -478,7 +480,7 @@ def test_write_outputs_run(tmp_path: Path, short_results) -> None:
 
 
 def test_write_outputs_compare(tmp_path: Path, short_results) -> None:
-    files.write_outputs(short_results, tmp_path)
+    outputs.write_outputs(short_results, tmp_path)
     names = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
     assert names == ["bridging/summary.json", "bridging/timeseries.csv", "compare.png",
                      "plain/summary.json", "plain/timeseries.csv", "summary.json"]
@@ -488,7 +490,7 @@ def test_write_outputs_compare(tmp_path: Path, short_results) -> None:
 
 
 def test_write_outputs_without_plots(tmp_path: Path, short_results) -> None:
-    files.write_outputs(short_results[0], tmp_path, plots=False)
+    outputs.write_outputs(short_results[0], tmp_path, plots=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json", "timeseries.csv"]
 
 
@@ -505,7 +507,7 @@ def test_write_files_leaves_nothing_half_written(tmp_path: Path, error: type) ->
     writers = {"a.txt": lambda p: p.write_text("new"), "sub/b.txt": lambda p: p.write_text("b"),
                "c.txt": fail}
     with pytest.raises(error):
-        files.write_files(out, writers)
+        outputs.write_files(out, writers)
     assert sorted(p.name for p in out.iterdir()) == ["a.txt"]
     assert (out / "a.txt").read_text() == "old"
 
@@ -515,22 +517,22 @@ def test_write_files_removes_directories_it_made(tmp_path: Path) -> None:
         raise OSError("disk full")
 
     with pytest.raises(OSError):
-        files.write_files(tmp_path / "new" / "deeper", {"x/y.txt": fail})
+        outputs.write_files(tmp_path / "new" / "deeper", {"x/y.txt": fail})
     assert list(tmp_path.iterdir()) == []
 
 
 def test_write_files_replaces_complete_files(tmp_path: Path) -> None:
     (tmp_path / "a.txt").write_text("old")
-    written = files.write_files(tmp_path, {"a.txt": lambda p: p.write_text("new")})
+    written = outputs.write_files(tmp_path, {"a.txt": lambda p: p.write_text("new")})
     assert written == [tmp_path / "a.txt"]
     assert (tmp_path / "a.txt").read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
 
 
 def test_check_output_dir(tmp_path: Path) -> None:
-    files.check_output_dir(tmp_path / "new" / "dir")
+    outputs.check_output_dir(tmp_path / "new" / "dir")
     (tmp_path / "file").write_text("")
     with pytest.raises(InputError, match="not a directory"):
-        files.check_output_dir(tmp_path / "file")
+        outputs.check_output_dir(tmp_path / "file")
     with pytest.raises(InputError, match="not a directory"):
-        files.check_output_dir(tmp_path / "file" / "sub")
+        outputs.check_output_dir(tmp_path / "file" / "sub")

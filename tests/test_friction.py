@@ -6,7 +6,7 @@ dV = 1 mm/s, moving mass M_L + M_p = 2.3 kg; stops at x = -0.1 m and +0.1 m.
 
 import pytest
 
-from pneusim.friction import (
+from pneusim.model.friction import (
     BAND,
     HELD,
     INACTIVE,
@@ -199,7 +199,7 @@ def test_settle():
 
 
 def test_initial_mode_makes_a_starting_state_consistent():
-    from pneusim.friction import initial_mode
+    from pneusim.model.friction import initial_mode
 
     # on the upper stop moving into it: held there, velocity zeroed
     assert initial_mode(X_HI, 0.3, 0.0, X_LO, X_HI, F_STICK, DV) == (HELD, 1.0, X_HI, 0.0)

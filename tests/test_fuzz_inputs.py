@@ -6,11 +6,11 @@ infinities, strings with and without units, wrong types, deep nesting) and then 
 byte by byte (flips, insertions of bytes that break UTF-8 or TOML, deletions, duplications,
 truncation, a BOM, CRLF). Every one must be loaded or rejected with the documented error:
 
-- ``files.load_parameters``, ``files.load_scenario``: a result, or :class:`InputError` whose
+- ``inputs.load_parameters``, ``inputs.load_scenario``: a result, or :class:`InputError` whose
   message is one line beginning with the file's name; a loaded file's overrides build a
   system and its initial state resolves on it (or is refused with ``ScenarioError``, which
   the command line reports as an input error);
-- ``files.parse_set``: a result or :class:`InputError` of one line;
+- ``inputs.parse_set``: a result or :class:`InputError` of one line;
 - ``pneusim run`` (``cli.main`` in-process): exit 0, or exit 2 with one line on stderr
   starting ``pneusim: error:`` and no traceback. ``--set solver.max_steps=1`` stops a valid
   input's simulation at its first step, so that no run is long;
@@ -36,16 +36,16 @@ from typing import Any
 
 import pytest
 
-from pneusim import cli, files
-from pneusim.files import InputError
+from pneusim import cli, inputs, units
+from pneusim.errors import InputError
 from pneusim.params import parameter_table
 from pneusim.scenario import OPS, PHASES, REFERENCES, SIGNALS, ScenarioError
 
-ROWS = {r["key"]: r for r in parameter_table() + files.option_table()}
+ROWS = {r["key"]: r for r in parameter_table() + inputs.option_table()}
 """Every parameter and solver option: key -> unit, default, range."""
-PARTS = tuple(files.PARTS)
+PARTS = tuple(inputs.PARTS)
 UNITS_BY_SI: dict[str, list[str]] = {}
-for _name, _unit in files.UNITS.items():
+for _name, _unit in units.UNITS.items():
     UNITS_BY_SI.setdefault(_unit.si, []).append(_name)
 SEEDS_DIR = Path(__file__).resolve().parent.parent / "examples"
 
@@ -115,15 +115,15 @@ class Fuzz:
         r = self.rng
         num = r.choice((self.number_text(), repr(r.uniform(-5, 50)), "32", "-10", "1e999",
                         "nan", "", " "))
-        units = UNITS_BY_SI.get(si, []) or ["-"]
-        unit = r.choice((r.choice(units), r.choice(list(files.UNITS)), "", "mmm", "bar g",
+        right = UNITS_BY_SI.get(si, []) or ["-"]
+        unit = r.choice((r.choice(right), r.choice(list(units.UNITS)), "", "mmm", "bar g",
                          "m m", "°C", "degC", "barg", si, self.junk()))
         sep = r.choice((" ", "", "  ", "\t", "\n"))
         text = f"{num}{sep}{unit}"
         if r.random() < 0.15:
             text = self.junk()
         if self.known and r.random() < 0.05:
-            # the catastrophic backtracking of files._QUANTITY (known bug F4)
+            # the catastrophic backtracking of units.QUANTITY (known bug F4)
             text = r.choice(("1" * r.randint(500, 2000) + "\nx\ny",
                              "1 a" + " " * r.randint(20000, 60000) + "b"))
         return toml_string(text)
@@ -213,10 +213,10 @@ class Fuzz:
         if isinstance(default, int) and r.random() < 0.7:
             return str(default)
         value = float(default) * r.choice((1.0, 1.0, 0.5, 2.0, 1.1))
-        units = [u for u in UNITS_BY_SI.get(row["unit"], []) if not files.UNITS[u].gauge]
-        if units and r.random() < 0.5:
-            unit = r.choice(units)
-            u = files.UNITS[unit]
+        plain = [u for u in UNITS_BY_SI.get(row["unit"], []) if not units.UNITS[u].gauge]
+        if plain and r.random() < 0.5:
+            unit = r.choice(plain)
+            u = units.UNITS[unit]
             return toml_string(f"{(value - u.offset) / u.scale:.6g} {unit}")
         return repr(value)
 
@@ -243,7 +243,7 @@ class Fuzz:
     def step_lines(self, index: int) -> list[str]:
         r = self.rng
         lines = ["[[steps]]"]
-        keys = list(files.STEP_UNITS)
+        keys = list(inputs.STEP_UNITS)
         end = r.random()
         picked = {k for k in keys if r.random() < 0.4} - {"duration", "until"}
         if end < 0.5:
@@ -286,7 +286,7 @@ class Fuzz:
             lines.append(f"steps = {self.value_text()}")
         if r.random() < 0.6:
             lines.append("[initial]")
-            for key, si in files.INITIAL_UNITS.items():
+            for key, si in inputs.INITIAL_UNITS.items():
                 if r.random() < 0.4:
                     good = {"x": r.choice(('"retracted"', '"extended"', '"mid"', "0.01",
                                            '"-90 mm"')),
@@ -403,8 +403,8 @@ def check_parameters(path: Path) -> Verdict:
     """Load a parameter file: its overrides, or :class:`InputError` naming the file."""
     try:
         with time_limit(LIMIT_S):
-            over = files.load_parameters(path)
-            files.build(over)
+            over = inputs.load_parameters(path)
+            inputs.build(over)
     except InputError as exc:
         return _one_line(exc, f"{path}: ")
     except HangError as exc:
@@ -418,8 +418,8 @@ def check_scenario(path: Path) -> Verdict:
     """Load a scenario file; a loaded one builds its system and resolves its initial state."""
     try:
         with time_limit(LIMIT_S):
-            scenario, over = files.load_scenario(path)
-            system, _ = files.build(over)
+            scenario, over = inputs.load_scenario(path)
+            system, _ = inputs.build(over)
             try:
                 scenario.initial.resolve(system)
             except ScenarioError:
@@ -437,7 +437,7 @@ def check_set(items: list[str]) -> Verdict:
     """Parse ``--set`` items: overrides, or :class:`InputError` of one line."""
     try:
         with time_limit(LIMIT_S):
-            files.build(files.parse_set(items))
+            inputs.build(inputs.parse_set(items))
     except InputError as exc:
         return _one_line(exc, "--set")
     except HangError as exc:
@@ -639,7 +639,7 @@ def test_a_huge_integer_set_value_is_rejected(tmp_path):
 
 F2 = ("known bug F2: an integer of more than 4300 digits raises ValueError ('Exceeds the "
       "limit (4300 digits) for integer string conversion') from tomllib (in a file: "
-      "files._read_toml catches only TOMLDecodeError) and from int() in files.parse_value "
+      "inputs._read_toml catches only TOMLDecodeError) and from int() in inputs.parse_value "
       "(--set); cli.main catches neither, so the command line shows a traceback.")
 
 
@@ -650,7 +650,7 @@ def test_an_integer_of_5000_digits_is_rejected(tmp_path):
 
 
 F3 = ("known bug F3: an array or inline table nested a few hundred deep (x = [[[...]]], "
-      "about 400 levels) raises RecursionError from tomllib, which files._read_toml does not "
+      "about 400 levels) raises RecursionError from tomllib, which inputs._read_toml does not "
       "catch: a traceback from the command line instead of 'invalid TOML'.")
 
 
@@ -668,7 +668,7 @@ def test_deep_nesting_is_rejected(tmp_path, text):
 
 
 F4 = ("known bug F4: catastrophic backtracking in the regular expressions that read values. "
-      "files._QUANTITY ('(?P<num>...\\d+\\.?\\d*...)\\s*(?P<unit>\\S.*?)?\\s*$') is cubic on "
+      "units.QUANTITY ('(?P<num>...\\d+\\.?\\d*...)\\s*(?P<unit>\\S.*?)?\\s*$') is cubic on "
       "digits followed by two lines: quantity('1' * n + '\\nx\\ny') takes 0.44 s at n = 400, "
       "15 s at n = 1000; it and scenario._COND ('(?P<value>.+?)\\s*$') are quadratic on a "
       "run of spaces before a final character (1.5 s for 16000 spaces, a minute for 100000). "
@@ -685,7 +685,7 @@ def test_a_long_value_is_read_quickly(tmp_path, text):
     t0 = time.perf_counter()
     with contextlib.suppress(HangError, InputError):
         with time_limit(2.0):
-            files.load_scenario(path) if "steps" in text else files.load_parameters(path)
+            inputs.load_scenario(path) if "steps" in text else inputs.load_parameters(path)
     assert time.perf_counter() - t0 < 2.0
 
 
@@ -709,7 +709,7 @@ def test_an_extreme_accepted_value_fails_cleanly(tmp_path, item):
 
 F6 = ("known bug F6: an unknown key or part whose name holds a line break (a quoted TOML key "
       "such as \"y\\n\") is echoed raw at the start of the InputError message "
-      "(files._unknown and files._parameter_tables write '{where}{key}' unquoted), so the "
+      "(inputs._unknown and inputs._parameter_tables write '{where}{key}' unquoted), so the "
       "message, documented as one line, has several. The command line still prints one "
       "line (cli._error joins the words).")
 

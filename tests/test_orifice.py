@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from pneusim.orifice import (
+from pneusim.model.orifice import (
     flow_constants,
     mass_flow,
     mass_flow_gradient,

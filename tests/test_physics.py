@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 import pneusim
-from pneusim import system as S
-from pneusim.orifice import flow_constants, mass_flow
+from pneusim.model import assembly as S
+from pneusim.model import layout as lay
+from pneusim.model.constants import build_constants
+from pneusim.model.orifice import flow_constants, mass_flow
 from pneusim.scenario import Initial, Scenario, Step
 
 REF = pneusim.System()
@@ -51,8 +53,8 @@ def test_each_chamber_holds_its_initial_mass_plus_its_integrated_flows(bridging_
     m1_0, m2_0 = d.m1.iloc[0], d.m2.iloc[0]
     scale = d.m1.max()
     # m1 = m1(0) + delivered by tube 1 - moved across the bridge to chamber 2
-    assert d.m1.iloc[-1] == pytest.approx(m1_0 + y[S.I_MIN1] - y[S.I_MBR], abs=1e-6 * scale)
-    assert d.m2.iloc[-1] == pytest.approx(m2_0 + y[S.I_MIN2] + y[S.I_MBR], abs=1e-6 * scale)
+    assert d.m1.iloc[-1] == pytest.approx(m1_0 + y[lay.I_MIN1] - y[lay.I_MBR], abs=1e-6 * scale)
+    assert d.m2.iloc[-1] == pytest.approx(m2_0 + y[lay.I_MIN2] + y[lay.I_MBR], abs=1e-6 * scale)
 
 
 def test_supply_minus_exhaust_equals_change_of_air_held(bridging_run):
@@ -212,17 +214,17 @@ def test_piston_sticks_below_F_stick_and_moves_above(force, moves, engine):
 
 def test_polytropic_derivative_is_eq_2_term_by_term():
     system = no_tube(**{"chamber.model": "polytropic"})
-    k = S.build_constants(system)
-    y = np.zeros(S.NY)
+    k = build_constants(system)
+    y = np.zeros(lay.NY)
     x, v, x_s = 0.02, 0.3, 1.6e-3
     P1, P2 = 3.0e5, 4.0e5
-    y[[S.I_X, S.I_V, S.I_XS]] = [x, v, x_s]
+    y[[lay.I_X, lay.I_V, lay.I_XS]] = [x, v, x_s]
     S.initial_state(y, k, P1, T0, P2, T0)
-    d = np.zeros(S.ND)
-    d[S.D_PMODE] = 2  # sliding
-    d[S.D_PS] = 1.0
-    d[S.D_SMODE] = 0
-    dy, out = np.zeros(S.NY), np.zeros(S.NO)
+    d = np.zeros(lay.ND)
+    d[lay.D_PMODE] = 2  # sliding
+    d[lay.D_PS] = 1.0
+    d[lay.D_SMODE] = 0
+    dy, out = np.zeros(lay.NY), np.zeros(lay.NO)
     S.evaluate(0.0, y, k, d, np.zeros(1), np.zeros((1, 1)), 0, dy, out)
     C1, C2, pcr = flow_constants(KAPPA, R)
     # Metering edges at x_s = 1.6 mm: chamber 1 supply d = p_w - x_s = -0.55 mm,
@@ -240,8 +242,8 @@ def test_polytropic_derivative_is_eq_2_term_by_term():
     dP1 = R * T0 / V1 * (a_in * m_in1) - a * P1 * A1 * v / V1
     dP2 = R * T0 / V2 * (-a_out * m_out2) + a * P2 * A2 * v / V2
     # The state is m = P V / (R T_w), so P' = (R T_w m' - P V') / V.
-    assert (R * T0 * dy[S.I_M1] - P1 * A1 * v) / V1 == pytest.approx(dP1, rel=1e-12)
-    assert (R * T0 * dy[S.I_M2] + P2 * A2 * v) / V2 == pytest.approx(dP2, rel=1e-12)
+    assert (R * T0 * dy[lay.I_M1] - P1 * A1 * v) / V1 == pytest.approx(dP1, rel=1e-12)
+    assert (R * T0 * dy[lay.I_M2] + P2 * A2 * v) / V2 == pytest.approx(dP2, rel=1e-12)
 
 
 # --- the hybrid solver ---------------------------------------------------------------

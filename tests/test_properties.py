@@ -35,7 +35,7 @@ from hypothesis import strategies as st
 
 import pneusim
 from pneusim import Initial, Scenario, SimulationError, SolverOptions, Step
-from pneusim import system as S
+from pneusim.model import layout as lay
 
 PA = 101325.0
 """Ambient pressure of every drawn system (the default), Pa."""
@@ -455,8 +455,8 @@ def violations(case: Case, system: pneusim.System, result: pneusim.Result,
         for rec in result.steps:
             row = int(np.nonzero(t <= rec.t_end)[0][-1])
             y = rec.y_end
-            e1 = pv1[row] - (pv1[0] + y[S.I_MIN1] - y[S.I_MBR])
-            e2 = pv2[row] - (pv2[0] + y[S.I_MIN2] + y[S.I_MBR])
+            e1 = pv1[row] - (pv1[0] + y[lay.I_MIN1] - y[lay.I_MBR])
+            e2 = pv2[row] - (pv2[0] + y[lay.I_MIN2] + y[lay.I_MBR])
             if not max(abs(e1), abs(e2)) <= tol:
                 bad.append(f"step {rec.name}: chamber air P V / (R T) != initial + integrated "
                            f"flows (off by {e1:.3g}, {e2:.3g} kg)")

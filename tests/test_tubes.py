@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pneusim.orifice import flow_constants, signed_flow
-from pneusim.tubes import (
+from pneusim.model.orifice import flow_constants, signed_flow
+from pneusim.model.tubes import (
     WaveHistory,
     attenuation,
     chamber_end_flow,
@@ -494,7 +494,7 @@ PR = MU * CP / K_GAS  # 1.81e-5 * 1004.5 / 0.0257 = 0.707449
 
 
 def test_nusselt_laminar_turbulent_and_blend():
-    from pneusim.tubes import nusselt
+    from pneusim.model.tubes import nusselt
 
     # laminar, uniform wall temperature: 3.66
     assert nusselt(0.0, PR, RE_LAM, RE_TURB) == 3.66
@@ -512,7 +512,7 @@ def test_nusselt_laminar_turbulent_and_blend():
 
 
 def test_exit_temperature():
-    from pneusim.tubes import exit_temperature
+    from pneusim.model.tubes import exit_temperature
 
     def t_out(T_in, q, L_t):
         return exit_temperature(T_in, 293.15, q, L_t, D_T, MU, CP, K_GAS, RE_LAM, RE_TURB)

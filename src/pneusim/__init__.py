@@ -14,12 +14,20 @@ Controllers (:mod:`pneusim.control`, :mod:`pneusim.controllers`), bridging strat
 these.
 """
 
-from .analysis import COLUMNS, Result, compare, simulate, tracking
-from .control import Command, Controller, ControllerError, Measurement
+from .analysis import Result, compare, simulate, tracking
+from .control import Command, Controller, Measurement
 from .controllers import PID, MinimumJerk, StateFeedback
-from .params import ParameterError, System
-from .scenario import Condition, Initial, Scenario, ScenarioError, Step, reference_task
-from .solver import SimulationError, SolverOptions
+from .engines import SolverOptions
+from .errors import (
+    ControllerError,
+    InputError,
+    ParameterError,
+    ScenarioError,
+    SimulationError,
+)
+from .model.layout import COLUMNS
+from .params import System
+from .scenario import Condition, Initial, Scenario, Step, reference_task
 from .strategies import Strategy
 
 __all__ = [
@@ -30,6 +38,7 @@ __all__ = [
     "Controller",
     "ControllerError",
     "Initial",
+    "InputError",
     "Measurement",
     "MinimumJerk",
     "ParameterError",

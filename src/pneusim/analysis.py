@@ -19,57 +19,18 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
-from . import system as sysm
-from .params import ParameterError, System
+from .engines import SolverOptions, integrate
+from .engines.driver import StepRecord, compile_condition, condition_holds
+from .errors import ParameterError, SimulationError
+from .model import layout
+from .model.constants import build_constants
+from .params import System
 from .scenario import Scenario
-from .solver import (
-    SimulationError,
-    SolverOptions,
-    StepRecord,
-    compile_condition,
-    integrate_scenario,
-)
 
 T_NORMAL = 293.15
 """ISO 8778 reference temperature, K."""
 P_NORMAL = 1.0e5
 """ISO 8778 reference pressure, Pa."""
-
-COLUMNS: dict[str, tuple[str, str]] = {
-    "t": ("s", "time"),
-    "x": ("m", "piston position, 0 at mid-stroke, positive extending"),
-    "v": ("m/s", "piston velocity"),
-    "x_s": ("m", "spool position, positive connects supply to chamber 1"),
-    "v_s": ("m/s", "spool velocity"),
-    "P1": ("Pa", "chamber 1 (cap side) pressure, absolute"),
-    "P2": ("Pa", "chamber 2 (rod side) pressure, absolute"),
-    "T1": ("K", "chamber 1 gas temperature"),
-    "T2": ("K", "chamber 2 gas temperature"),
-    "m1": ("kg", "air in chamber 1 (P1 V1 / (R T1))"),
-    "m2": ("kg", "air in chamber 2 (P2 V2 / (R T2))"),
-    "V1": ("m^3", "chamber 1 volume"),
-    "V2": ("m^3", "chamber 2 volume"),
-    "p_v1": ("Pa", "pressure at the valve end of tube 1"),
-    "p_v2": ("Pa", "pressure at the valve end of tube 2"),
-    "u": ("-", "5/3 valve command, [-1, 1]"),
-    "bridge": ("-", "bridge command, 1 open, 0 closed"),
-    "b": ("-", "bridge opening, [0, 1]"),
-    "mdot_sup1": ("kg/s", "flow from the supply through chamber 1's supply edge"),
-    "mdot_ex1": ("kg/s", "flow to the exhaust through chamber 1's exhaust edge"),
-    "mdot_sup2": ("kg/s", "flow from the supply through chamber 2's supply edge"),
-    "mdot_ex2": ("kg/s", "flow to the exhaust through chamber 2's exhaust edge"),
-    "mdot_in1": ("kg/s", "flow delivered into chamber 1 by tube 1 (or the valve)"),
-    "mdot_in2": ("kg/s", "flow delivered into chamber 2 by tube 2 (or the valve)"),
-    "mdot_br": ("kg/s", "flow through the bridge, chamber 1 to chamber 2"),
-    "m_sup": ("kg", "cumulative supply air (both supply edges, net)"),
-    "m_ex": ("kg", "cumulative exhaust air (both exhaust edges, net)"),
-    "m_br": ("kg", "cumulative air moved from chamber 1 to chamber 2 by the bridge"),
-    "m_t1": ("kg", "air held in tube 1"),
-    "m_t2": ("kg", "air held in tube 2"),
-    "F_f": ("N", "piston friction force (Coulomb and stiction; opposes positive motion)"),
-    "step": ("-", "index of the scenario step"),
-}
-"""Columns of :attr:`Result.timeseries`: name -> (unit, meaning)."""
 
 SAMPLE_COLUMNS: dict[str, tuple[str, str]] = {
     "t": ("s", "sample time"),
@@ -123,54 +84,10 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     scenario = reference_task(False) if scenario is None else scenario
     options = SolverOptions() if options is None else options
     check_rows(scenario, options)
-    if options.engine == "compiled":
-        from .engine import CompiledRun
-
-        run = CompiledRun(system, scenario, options)
-    else:
-        run = integrate_scenario(system, scenario, options)
-    k = run.k
-    Y = np.array(run.rows_y)
-    O = np.array(run.rows_o)
-    Dd = np.array(run.rows_d)
-    ts = np.array(run.rows_t)
-    V1 = O[:, sysm.O_V1]
-    V2 = O[:, sysm.O_V2]
-    m_line = Y[:, sysm.I_MSUP1] - Y[:, sysm.I_MEX1], Y[:, sysm.I_MSUP2] - Y[:, sysm.I_MEX2]
-    df = pd.DataFrame({
-        "t": ts,
-        "x": Y[:, sysm.I_X],
-        "v": Y[:, sysm.I_V],
-        "x_s": Y[:, sysm.I_XS],
-        "v_s": Y[:, sysm.I_VS],
-        "P1": O[:, sysm.O_P1],
-        "P2": O[:, sysm.O_P2],
-        "T1": O[:, sysm.O_T1],
-        "T2": O[:, sysm.O_T2],
-        "m1": Y[:, sysm.I_M1],
-        "m2": Y[:, sysm.I_M2],
-        "V1": V1,
-        "V2": V2,
-        "p_v1": O[:, sysm.O_PV1],
-        "p_v2": O[:, sysm.O_PV2],
-        "u": Dd[:, sysm.D_U],
-        "bridge": Dd[:, sysm.D_BCMD],
-        "b": O[:, sysm.O_B],
-        "mdot_sup1": O[:, sysm.O_QSUP1],
-        "mdot_ex1": O[:, sysm.O_QEX1],
-        "mdot_sup2": O[:, sysm.O_QSUP2],
-        "mdot_ex2": O[:, sysm.O_QEX2],
-        "mdot_in1": O[:, sysm.O_QIN1],
-        "mdot_in2": O[:, sysm.O_QIN2],
-        "mdot_br": O[:, sysm.O_QBR],
-        "m_sup": Y[:, sysm.I_MSUP1] + Y[:, sysm.I_MSUP2],
-        "m_ex": Y[:, sysm.I_MEX1] + Y[:, sysm.I_MEX2],
-        "m_br": Y[:, sysm.I_MBR],
-        "m_t1": sysm.tube_content(k, O[0, sysm.O_P1]) + m_line[0] - Y[:, sysm.I_MIN1],
-        "m_t2": sysm.tube_content(k, O[0, sysm.O_P2]) + m_line[1] - Y[:, sysm.I_MIN2],
-        "F_f": O[:, sysm.O_FF],
-        "step": np.array(run.rows_step, dtype=int),
-    })
+    run = integrate(system, scenario, options)
+    df = layout.timeseries(layout.Rows(np.array(run.rows_t), np.array(run.rows_y),
+                                       np.array(run.rows_o), np.array(run.rows_d),
+                                       np.array(run.rows_step), run.k))
     summary = summarise(system, scenario, run.steps, run.y0, run.y)
     samples = pd.DataFrame(run.samples, columns=list(SAMPLE_COLUMNS)) if run.samples else None
     return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),
@@ -194,7 +111,7 @@ def tracking(result: Result, target: float, band: float = 0.5e-3,
     sel = ts[(ts["t"] >= rec.t_start) & (ts["t"] <= rec.t_end)]
     x = sel["x"].to_numpy()
     t = sel["t"].to_numpy()
-    x0 = rec.y_start[sysm.I_X]
+    x0 = layout.position(rec.y_start)
     side = 1.0 if target >= x0 else -1.0
     outside = np.nonzero(np.abs(x - target) > band)[0]
     if not len(outside):
@@ -204,11 +121,11 @@ def tracking(result: Result, target: float, band: float = 0.5e-3,
     else:
         settle = None
     return {
-        "final_error_m": abs(float(rec.y_end[sysm.I_X]) - target),
+        "final_error_m": abs(layout.position(rec.y_end) - target),
         "overshoot_m": max(0.0, float(np.max(side * (x - target)))) if len(x) else 0.0,
         "settling_time_s": settle,
         "peak_speed_m_s": float(np.max(np.abs(sel["v"].to_numpy()))) if len(x) else 0.0,
-        "supply_air_kg": _supply(rec.y_end) - _supply(rec.y_start),
+        "supply_air_kg": layout.supply_air(rec.y_end) - layout.supply_air(rec.y_start),
     }
 
 
@@ -227,10 +144,6 @@ def check_rows(scenario: Scenario, options: SolverOptions) -> None:
             f"more than solver.max_rows = {options.max_rows}; set a larger solver.dt_out "
             "(or solver.max_rows)"
         )
-
-
-def _supply(y: np.ndarray) -> float:
-    return float(y[sysm.I_MSUP1] + y[sysm.I_MSUP2])
 
 
 STROKES = {"extend": "extension", "retract": "retraction"}
@@ -267,7 +180,7 @@ def _stroke(system: System, scenario: Scenario, steps: list[StepRecord],
             break
     if not run:
         return Stroke("absent", None, 0.0, None)
-    air = _supply(run[-1].y_end) - _supply(run[0].y_start)
+    air = layout.supply_air(run[-1].y_end) - layout.supply_air(run[0].y_start)
     name = STROKES[phase]
     late = [s for s in run if s.ended_by == "timeout"]
     if late:
@@ -277,9 +190,9 @@ def _stroke(system: System, scenario: Scenario, steps: list[StepRecord],
                       f"{step.timeout:g} s before '{step.until}'")
     until = scenario.steps[run[-1].index].until
     if until is not None and until.op in (">=", "<="):
-        sig, sign, thr = compile_condition(until, system)
-        k = sysm.build_constants(system)
-        if sign * (sysm.signal_value(sig, run[0].y_start, run[0].d_start, k) - thr) >= 0.0:
+        held = condition_holds(compile_condition(until, system), run[0].y_start,
+                               run[0].d_start, build_constants(system))
+        if held:
             return Stroke("not performed", None, air,
                           f"the {name} was not performed: its end '{until}' already held "
                           "when it began")
@@ -295,7 +208,7 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
     the cycle are None.
     """
     R = system.gas.R
-    m_sup = _supply(y_end) - _supply(y0)
+    m_sup = layout.supply_air(y_end) - layout.supply_air(y0)
     ext = _stroke(system, scenario, steps, "extend")
     ret = _stroke(system, scenario, steps, "retract")
     reasons = [s.reason for s in (ext, ret) if s.reason is not None]
@@ -305,7 +218,7 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
             reasons.append(f"step {step.name!r} reached its timeout of {step.timeout:g} s "
                            f"before '{step.until}'")
     completed = not reasons
-    m_ex = float(y_end[sysm.I_MEX1] + y_end[sysm.I_MEX2])
+    m_ex = layout.exhaust_air(y_end)
     return {
         "scenario": scenario.name,
         "chamber_model": system.chamber.model,
@@ -324,7 +237,7 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
         "supply_air_extension_kg": ext.air,
         "supply_air_retraction_kg": ret.air,
         "exhaust_air_kg": m_ex,
-        "bridge_air_kg": sum(abs(float(s.y_end[sysm.I_MBR] - s.y_start[sysm.I_MBR]))
+        "bridge_air_kg": sum(abs(layout.bridge_air(s.y_end) - layout.bridge_air(s.y_start))
                              for s in steps),
         "timed_out_steps": [s.name for s in steps if s.ended_by == "timeout"],
     }

@@ -29,9 +29,10 @@ from typing import Any
 import pandas as pd
 
 from .analysis import simulate, summarise
-from .params import ParameterError, System, split_key
-from .scenario import Scenario, ScenarioError, reference_task
-from .solver import SolverOptions
+from .engines import SolverOptions, integrate
+from .errors import ParameterError, ScenarioError
+from .params import System, split_key
+from .scenario import Scenario, reference_task
 
 TaskSource = Scenario | Callable[[], Scenario]
 """A task for a batch: a scenario, or a function that builds a new one for each variant."""
@@ -117,7 +118,6 @@ def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
     rows = _rows(variants)
     _check_columns(rows)
     systems = _systems(rows, system)
-    from .engine import CompiledRun
 
     def one(i: int) -> tuple[dict[str, Any], pd.DataFrame | None]:
         sys_i = systems[i]
@@ -128,7 +128,7 @@ def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
             if series:
                 res = simulate(sys_i, task, options)
                 return {"status": "ok", **res.summary}, res.timeseries
-            run = CompiledRun(sys_i, task, options, record=False)
+            run = integrate(sys_i, task, options, record=False)
             summary = summarise(sys_i, task, run.steps, run.y0, run.y)
             return {"status": "ok", **summary, "n_steps": run.n_steps}, None
         except Exception as exc:  # every variant's failure is its own row
@@ -160,12 +160,11 @@ def run_scenarios(scenarios: Sequence[TaskSource], system: System | None = None,
     system = System() if system is None else system
     options = SolverOptions() if options is None else options
     options = replace(options, engine="compiled")
-    from .engine import CompiledRun
 
     def one(i: int) -> dict[str, Any]:
         try:
             task = own_scenario(scenarios[i])
-            run = CompiledRun(system, task, options, record=False)
+            run = integrate(system, task, options, record=False)
         except Exception as exc:  # every scenario's failure is its own row
             return {"status": _failure(exc)}
         summary = summarise(system, task, run.steps, run.y0, run.y)

@@ -33,11 +33,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import __version__, analysis, files
-from .files import InputError
-from .params import ParameterError, System, parameter_table
-from .scenario import BUILTIN, Scenario, ScenarioError, Step
-from .solver import SimulationError, SolverOptions
+from . import __version__, analysis, inputs, outputs, units
+from .engines import SolverOptions
+from .errors import InputError, ParameterError, ScenarioError, SimulationError
+from .params import System, parameter_table
+from .scenario import BUILTIN, Scenario, Step
 from .strategies import RULES, Strategy
 
 PROG = "pneusim"
@@ -62,7 +62,7 @@ def _setup(
     carried: dict[str, Any] = {}
     carried_by: dict[str, str] = {}
     for arg in scenario_args:
-        scenario, overrides = files.resolve_scenario(arg)
+        scenario, overrides = inputs.resolve_scenario(arg)
         for key, value in overrides.items():
             if key in carried and carried[key] != value:
                 raise InputError(
@@ -72,13 +72,13 @@ def _setup(
             carried[key] = value
             carried_by[key] = arg
         scenarios.append(scenario)
-    system, options = files.build(carried)
+    system, options = inputs.build(carried)
     if params is not None:
-        layer = files.load_parameters(params, system, options)
-        system, options = files.build(layer, system, options)
+        layer = inputs.load_parameters(params, system, options)
+        system, options = inputs.build(layer, system, options)
     if sets:
-        layer = files.parse_set(sets, system, options)
-        system, options = files.build(layer, system, options)
+        layer = inputs.parse_set(sets, system, options)
+        system, options = inputs.build(layer, system, options)
     for arg, scenario in zip(scenario_args, scenarios, strict=True):
         try:
             scenario.initial.resolve(system)
@@ -89,7 +89,7 @@ def _setup(
 
 def _write(results: Any, out: Path) -> list[Path] | None:
     try:
-        return files.write_outputs(results, out)
+        return outputs.write_outputs(results, out)
     except OSError as exc:
         _error(f"cannot write the results to {out}: {exc}")
         return None
@@ -170,7 +170,7 @@ def _print_compare(plain: analysis.Result, bridging: analysis.Result,
 def cmd_run(args: argparse.Namespace) -> int:
     """``pneusim run``: simulate one scenario, print its figures and write its files."""
     out = Path(args.out)
-    files.check_output_dir(out)
+    outputs.check_output_dir(out)
     (scenario,), system, options = _setup([args.scenario], args.params, args.set or [])
     result = analysis.simulate(system, scenario, options)
     written = _write(result, out)
@@ -204,7 +204,7 @@ def _uses_strategy(args: argparse.Namespace) -> bool:
 def cmd_compare(args: argparse.Namespace) -> int:
     """``pneusim compare``: a task with and without bridging, and the air saved."""
     out = Path(args.out)
-    files.check_output_dir(out)
+    outputs.check_output_dir(out)
     if _uses_strategy(args) and args.bridging is not None:
         raise InputError("give either --bridging SCENARIO or a strategy (--strategy, "
                          "--switch, ...), not both")
@@ -228,7 +228,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
     from . import optimise, plots
 
     out = Path(args.out)
-    files.check_output_dir(out)
+    outputs.check_output_dir(out)
     _, system, options = _setup([], args.params, args.set or [])
     base = _strategy(args, switch=1.0 if args.strategy in (None, "position") else 1.0)
     metric = f"{args.metric}_time_s"
@@ -255,7 +255,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
             else None
     writers: dict[str, Any] = {
         "trade_off.csv": lambda p: result.curve.to_csv(p, index=False, float_format="%.8g"),
-        "summary.json": lambda p: files.write_json(summary, p),
+        "summary.json": lambda p: outputs.write_json(summary, p),
         "trade_off.png": lambda p: plots.plot_trade_off(result.curve, p, limit=args.limit,
                                                        best=result.best, rich=rich,
                                                        metric=metric),
@@ -263,7 +263,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
     if rich is not None:
         writers["frontier.csv"] = lambda p: rich.to_csv(p, index=False, float_format="%.8g")
     try:
-        written = files.write_files(out, writers)
+        written = outputs.write_files(out, writers)
     except OSError as exc:
         _error(f"cannot write the results to {out}: {exc}")
         return 1
@@ -296,7 +296,7 @@ def _fmt_default(value: Any) -> str:
 
 def cmd_params(args: argparse.Namespace) -> int:
     """``pneusim params``: every parameter with its unit, default, range and meaning."""
-    rows = parameter_table() + files.option_table()
+    rows = parameter_table() + inputs.option_table()
     head = ("key", "unit", "default", "range", "description")
     table = [(r["key"], r["unit"], _fmt_default(r["default"]), r["range"], r["doc"])
              for r in rows]
@@ -316,7 +316,7 @@ def cmd_params(args: argparse.Namespace) -> int:
     print()
     print("Values are SI (m, kg, s, Pa absolute, K) or a string with a unit, e.g. '32 mm'.")
     by_si: dict[str, list[str]] = {}
-    for name, unit in files.UNITS.items():
+    for name, unit in units.UNITS.items():
         by_si.setdefault(unit.si, []).append(name)
     print("Units: " + "; ".join(", ".join(names) for names in by_si.values())
           + " (barg: gauge, above ambient.Pa)")

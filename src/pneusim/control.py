@@ -35,14 +35,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .scenario import ScenarioError
+from .errors import ControllerError
 
 if TYPE_CHECKING:
     from .params import System
-
-
-class ControllerError(ScenarioError):
-    """A controller that is malformed or returned a command that cannot be applied."""
 
 
 @dataclass(frozen=True, slots=True)

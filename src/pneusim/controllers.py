@@ -33,7 +33,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
-from .control import Command, Controller, ControllerError, Measurement
+from .control import Command, Controller, Measurement
+from .errors import ControllerError
 
 if TYPE_CHECKING:
     from .params import System

@@ -30,9 +30,9 @@ import pandas as pd
 
 from .analysis import saving_figures
 from .batch import run_scenarios
-from .params import ParameterError, System
-from .scenario import ScenarioError
-from .solver import SolverOptions
+from .engines import SolverOptions
+from .errors import ParameterError, ScenarioError
+from .params import System
 from .strategies import RULES, Strategy, plain_cycle
 
 METRICS = ("cycle_time_s", "extension_time_s", "retraction_time_s")

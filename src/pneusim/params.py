@@ -22,9 +22,8 @@ from typing import Any
 
 import numpy as np
 
-
-class ParameterError(ValueError):
-    """A parameter value that breaks its rule (wrong type, out of range, inconsistent)."""
+from .errors import ParameterError
+from .model import chambers
 
 
 def param(
@@ -38,8 +37,13 @@ def param(
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
     integer: bool = False,
+    const: str | None = None,
 ) -> Any:
-    """Declare a parameter field with its unit, description and valid range."""
+    """Declare a parameter field with its unit, description and valid range.
+
+    ``const`` names it in the model's constants (:mod:`pneusim.model.constants`) where its
+    field name would clash with another part's; by default it is the field name.
+    """
     meta = {
         "unit": unit,
         "doc": doc,
@@ -49,6 +53,7 @@ def param(
         "le": le,
         "choices": choices,
         "integer": integer,
+        "const": const,
     }
     return field(default=default, metadata=meta)
 
@@ -141,7 +146,8 @@ class Gas(Component):
     R: float = param(287.0, "J/(kg K)", "specific gas constant", gt=0)
     kappa: float = param(1.4, "-", "ratio of specific heats c_p / c_v", gt=1, le=5 / 3)
     mu: float = param(1.81e-5, "Pa s", "dynamic viscosity", gt=0)
-    k: float = param(0.0257, "W/(m K)", "thermal conductivity (heat exchange in the tubes)", gt=0)
+    k: float = param(0.0257, "W/(m K)", "thermal conductivity (heat exchange in the tubes)", gt=0,
+                     const="k_gas")
 
     @property
     def c_v(self) -> float:
@@ -160,7 +166,7 @@ class Ambient(Component):
 
     part = "ambient"
     Pa: float = param(101325.0, "Pa", "ambient (exhaust) pressure, absolute", gt=0, le=1e7)
-    T: float = param(293.15, "K", "ambient temperature", gt=0, le=2000)
+    T: float = param(293.15, "K", "ambient temperature", gt=0, le=2000, const="Ta")
 
 
 @dataclass(frozen=True)
@@ -170,7 +176,7 @@ class Supply(Component):
     part = "supply"
     Ps: float = param(7.0e5, "Pa", "supply pressure, absolute (must exceed ambient)", gt=0,
                       le=1e8)
-    T: float = param(293.15, "K", "supply air temperature", gt=0, le=2000)
+    T: float = param(293.15, "K", "supply air temperature", gt=0, le=2000, const="Ts")
 
 
 @dataclass(frozen=True)
@@ -235,9 +241,7 @@ class Chambers(Component):
     """Chamber charging and discharging model (eq. 2 and the thermal model)."""
 
     part = "chamber"
-    model: str = param(
-        "thermal", "-", "chamber model", choices=("thermal", "isothermal", "polytropic")
-    )
+    model: str = param("thermal", "-", "chamber model", choices=tuple(chambers.MODELS))
     h: float = param(30.0, "W/(m^2 K)", "wall heat transfer coefficient (thermal model)", ge=0)
     T_w: float = param(293.15, "K", "wall temperature", gt=0)
     alpha_in: float = param(1.4, "-", "polytropic exponent of charging (polytropic)", ge=1)
@@ -273,7 +277,8 @@ class Tube(Component):
     part = "tube"
     L_t: float = param(1.0, "m", "tube length (0: valve mounted on the cylinder)", ge=0, le=50)
     D_t: float = param(4.0e-3, "m", "tube inner diameter", gt=0, le=0.5)
-    segments: int = param(2, "-", "transmission-line segments per tube", ge=2, le=64, integer=True)
+    segments: int = param(2, "-", "transmission-line segments per tube", ge=2, le=64,
+                          integer=True, const="n_seg")
     wave_speed: str = param(
         "isothermal", "-", "wave speed sqrt(R T) or sqrt(kappa R T)",
         choices=("isothermal", "adiabatic"),
@@ -292,7 +297,7 @@ class Bridge(Component):
 
     part = "bridge"
     D_b: float = param(2.5e-3, "m", "orifice diameter", ge=0, le=0.5)
-    c_f: float = param(0.7, "-", "discharge coefficient", gt=0, le=1)
+    c_f: float = param(0.7, "-", "discharge coefficient", gt=0, le=1, const="c_fb")
     t_sw: float = param(2.0e-3, "s", "switching time (linear opening); 0: instant", ge=0)
 
     @property
@@ -374,15 +379,19 @@ class System:
         return getattr(getattr(self, part), name)
 
 
-def split_key(key: str) -> tuple[str, str]:
-    """Split and check ``PART.NAME``; raise :class:`ParameterError` for an unknown one."""
+def split_key(key: str, tables: dict[str, type] | None = None) -> tuple[str, str]:
+    """Split and check ``PART.NAME``; raise :class:`ParameterError` for an unknown one.
+
+    ``tables`` are the parts to look in (default: the system's, :data:`COMPONENTS`).
+    """
+    tables = COMPONENTS if tables is None else tables
     if not isinstance(key, str) or key.count(".") != 1:
         raise ParameterError(f"{key!r}: a parameter is named PART.NAME, e.g. cylinder.D")
     part, name = key.split(".")
-    cls = COMPONENTS.get(part)
+    cls = tables.get(part)
     if cls is None:
         raise ParameterError(
-            f"{key!r}: unknown part {part!r}; expected one of {', '.join(COMPONENTS)}"
+            f"{key!r}: unknown part {part!r}; expected one of {', '.join(tables)}"
         )
     names = [f.name for f in fields(cls)]
     if name not in names:
@@ -392,10 +401,20 @@ def split_key(key: str) -> tuple[str, str]:
     return part, name
 
 
-def parameter_table() -> list[dict[str, Any]]:
-    """Every parameter: key, unit, default, valid range and description (for docs and CLI)."""
+def field_meta(key: str, tables: dict[str, type] | None = None) -> dict[str, Any]:
+    """The declaration (unit, doc, range, ...) of parameter ``PART.NAME``."""
+    part, name = split_key(key, tables)
+    cls = (COMPONENTS if tables is None else tables)[part]
+    return dict(cls.__dataclass_fields__[name].metadata)
+
+
+def parameter_table(tables: dict[str, type] | None = None) -> list[dict[str, Any]]:
+    """Every parameter: key, unit, default, valid range and description (for docs and CLI).
+
+    ``tables``: the parts to list (default: the system's, :data:`COMPONENTS`).
+    """
     rows = []
-    for part, cls in COMPONENTS.items():
+    for part, cls in (COMPONENTS if tables is None else tables).items():
         for f in fields(cls):
             rows.append(
                 {

@@ -80,7 +80,7 @@ def plot_run(result: Result, path: str | os.PathLike[str]) -> None:
     dashed; intervals with the bridge open are shaded.
     """
     ts = result.timeseries
-    sysm = result.system
+    system = result.system
     t = ts["t"].to_numpy()
     fig = _figure(8.0, 10.0)
     axes = list(fig.subplots(5, 1, sharex=True))
@@ -91,12 +91,12 @@ def plot_run(result: Result, path: str | os.PathLike[str]) -> None:
     ax_v.set_ylabel("v [m/s]")
     ax_p.plot(t, ts["P1"] / 1e5, label="P1", color="tab:red")
     ax_p.plot(t, ts["P2"] / 1e5, label="P2", color="tab:purple")
-    ax_p.axhline(sysm.supply.Ps / 1e5, color="0.5", lw=0.8, ls=":", label="supply Ps")
-    ax_p.axhline(sysm.ambient.Pa / 1e5, color="0.7", lw=0.8, ls=":", label="ambient Pa")
+    ax_p.axhline(system.supply.Ps / 1e5, color="0.5", lw=0.8, ls=":", label="supply Ps")
+    ax_p.axhline(system.ambient.Pa / 1e5, color="0.7", lw=0.8, ls=":", label="ambient Pa")
     ax_p.set_ylabel("P1, P2 [bar]")
     ax_s.plot(t, ts["x_s"] * 1e3, color="k")
     ax_s.set_ylabel("x_s [mm]")
-    ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), sysm.gas.R), color="k")
+    ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), system.gas.R), color="k")
     ax_m.set_ylabel("m_sup [NL]")
     ax_m.set_xlabel("t [s]")
     _shade_bridge(axes, result)

@@ -28,16 +28,14 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
+from .control import check_controller
+from .errors import ScenarioError
+from .model.layout import SIGNALS
 from .params import System
 
-SIGNALS = ("x", "v", "speed", "P1", "P2", "dP", "x_s")
 OPS = (">=", "<=", "falls_below", "rises_above")
 REFERENCES = ("extended", "retracted", "mid", "supply", "ambient")
 PHASES = ("extend", "retract", "dwell", "other")
-
-
-class ScenarioError(ValueError):
-    """A scenario that is malformed or impossible (names the field and the rule)."""
 
 
 def _number(value: object, what: str) -> float:
@@ -150,8 +148,6 @@ class Step:
     def __post_init__(self) -> None:
         what = f"step {self.name!r}"
         if self.controller is not None:
-            from .control import check_controller
-
             check_controller(self.controller, what)
             if self.valve is not None or self.bridge is not None:
                 raise ScenarioError(

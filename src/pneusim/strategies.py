@@ -31,7 +31,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .scenario import STROKE_END, Initial, Scenario, ScenarioError, Step
+from .errors import ScenarioError
+from .scenario import STROKE_END, Initial, Scenario, Step, reference_task
 
 RULES = ("position", "time", "pressure", "speed")
 
@@ -120,6 +121,4 @@ class Strategy:
 
 def plain_cycle(dwell: float = 0.5) -> Scenario:
     """The same work cycle without bridging (the baseline of every saving)."""
-    from .scenario import reference_task
-
     return reference_task(False, dwell=dwell)

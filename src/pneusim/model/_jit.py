@@ -2,7 +2,8 @@
 
 ``jitable`` leaves a function a plain Python function when it is called from Python (the
 readable reference path, integrated by scipy) and lets numba compile it when it is called
-from compiled code (the fast engine, :mod:`pneusim.engine`). Without numba it does nothing.
+from compiled code (the fast engine, :mod:`pneusim.engines.compiled`). Without numba it does
+nothing.
 """
 
 from __future__ import annotations

@@ -59,6 +59,14 @@ def wave_speed(R: float, T: float, kappa: float, adiabatic: bool) -> float:
     return math.sqrt((kappa if adiabatic else 1.0) * R * T)
 
 
+def line_content(P: float, A_t: float, L_t: float, c: float) -> float:
+    """Air a line at rest at pressure ``P`` holds, ``P A_t L_t / c^2``, kg.
+
+    With the isothermal wave speed this is ``P V_t / (R T_w)``.
+    """
+    return P * A_t * L_t / (c * c)
+
+
 @jitable
 def reynolds(q: float, D_t: float, mu: float) -> float:
     """Reynolds number of a mass flow ``q`` (kg/s) in a tube of bore ``D_t``, ``4|q|/(pi D mu)``."""
@@ -189,7 +197,7 @@ def _node_flows(p: float, A_sup: float, A_ex: float, c_f: float, Ps: float, Ts: 
     """Edge flows at node pressure ``p`` for :func:`valve_end_node`, eq. (8).
 
     ``psi_lam = subsonic_factor(b_lam, kappa)`` (see
-    :func:`~pneusim.orifice.mass_flow_gradient`).
+    :func:`~pneusim.model.orifice.mass_flow_gradient`).
 
     Returns ``(q_sup, q_ex, dq/dp)``: the flow from the supply into the line, the flow from
     the line to the exhaust (kg/s) and the slope of ``q_sup - q_ex`` in ``p``, kg/(s Pa).
@@ -217,7 +225,7 @@ def valve_end_node(c_arr: float, Zc: float, A_sup: float, A_ex: float, c_f: floa
     ``f(p) = c_arr + Z_c q(p) - p`` falls strictly with ``p`` (slope ``Z_c q'(p) - 1 <= -1``),
     so the root lies between ``c_arr`` and ``c_arr + f(c_arr)`` and within
     ``[c_arr / 2, max(Ps, c_arr)]``. It is found by Newton's method from ``c_arr`` with the
-    analytic slope of eq. (8) (:func:`~pneusim.orifice.signed_flow_gradient`), safeguarded
+    analytic slope of eq. (8) (:func:`~pneusim.model.orifice.signed_flow_gradient`), safeguarded
     in that bracket: a Newton step that would leave the bracket, or that does not shrink to
     half the step before the last, is replaced by bisection. It stops when the Newton step
     is below ``1e-13 p`` or the bracket narrower than that; the returned flows are those of

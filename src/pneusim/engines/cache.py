@@ -14,7 +14,7 @@ model would load stale machine code. Here:
   when no folder can be written, caching is off and every process compiles, never stale;
 - every compiled function is checked to cache under the chosen folder and nowhere else;
 - :func:`will_compile` tells, before the first call, whether a compile is about to happen
-  (so the one-line notice of :func:`announce` is shown exactly when it does);
+  (so the one-line notice of :func:`ready` is shown exactly when it does);
 - :func:`recovering` runs the first call and, when numba fails while *loading* the cache (a
   truncated or corrupted file), says so in one line, removes the damaged files and runs
   again, which compiles and rewrites them.
@@ -39,7 +39,8 @@ from numba import njit
 
 T = TypeVar("T")
 
-PACKAGE = Path(__file__).resolve().parent
+PACKAGE = Path(__file__).resolve().parent.parent
+"""The package's folder: every compiled source lies under it."""
 MARKERS = (b"@jitable", b"@compiled", b"@njit")
 """A source file holding one of these decorators feeds the compiled engine."""
 
@@ -107,7 +108,8 @@ CACHE_DIR, NOTE = choose_dir()
 DISPATCHERS: list[Any] = []
 """Every compiled function of the engine, in the order they were declared."""
 ENTRY_POINTS: list[Any] = []
-"""The compiled functions called from Python (the others are compiled into them)."""
+"""The compiled functions called from Python (the others are compiled into them); each is
+passed to :func:`ready` before it is called."""
 
 
 def compiled(*, entry: bool = False, **options: Any) -> Callable[[Callable[..., Any]], Any]:
@@ -227,24 +229,30 @@ def recovering(run: Callable[[], T], restart: Callable[[], None]) -> T:
         return run()
 
 
-_ANNOUNCED = False
+_NOTED = False
+_COMPILE_SAID = False
+_READY: set[int] = set()
 
 
-def announce() -> None:
-    """Before the engine's first use in a process: say on stderr that it compiles, if it does.
+def ready(dispatcher: Any) -> None:
+    """Before a call of an entry point: say on stderr, once, that it compiles, if it will.
 
-    Also passes on, once, the note of :func:`choose_dir` (a cache folder that could not be
-    written).
+    The first call in a process also passes on the note of :func:`choose_dir` (a cache
+    folder that could not be written), and clears a cache whose index is damaged. A
+    function already compiled or loaded in this process costs one set lookup.
     """
-    global _ANNOUNCED
-    if _ANNOUNCED:
+    global _NOTED, _COMPILE_SAID
+    if id(dispatcher) in _READY:
         return
-    _ANNOUNCED = True
-    if NOTE is not None:
-        print(f"pneusim: {NOTE}", file=sys.stderr, flush=True)
-    damaged = [d for d in ENTRY_POINTS if _index_damaged(d)]
-    if damaged:
-        _report_damage(damaged[0].py_func.__qualname__ + "'s index cannot be read")
-    elif any(will_compile(d) for d in ENTRY_POINTS):
+    _READY.add(id(dispatcher))
+    if not _NOTED:
+        _NOTED = True
+        if NOTE is not None:
+            print(f"pneusim: {NOTE}", file=sys.stderr, flush=True)
+    if _index_damaged(dispatcher):
+        _report_damage(dispatcher.py_func.__qualname__ + "'s index cannot be read")
+        _COMPILE_SAID = True
+    elif not _COMPILE_SAID and will_compile(dispatcher):
+        _COMPILE_SAID = True
         print("pneusim: compiling the simulation engine (once; later runs load it from the "
               "cache) ...", file=sys.stderr, flush=True)

@@ -65,6 +65,6 @@ def spool_force(x_s: float, v_s: float, u: float, k_s: float, c_s: float, K_f: f
     ``k_s (x_s0 - x_s) - k_s (x_s0 + x_s) = -2 k_s x_s``: the two centring springs act
     together. The coil force is ``F_i = K_f u`` (an ideal current drive, ``u`` in [-1, 1]);
     ``-c_s v_s`` is the viscous damping. The Coulomb friction ``F_fs`` is added by the
-    stick-slip model (:mod:`pneusim.friction`).
+    stick-slip model (:mod:`pneusim.model.friction`).
     """
     return -2.0 * k_s * x_s - c_s * v_s + K_f * u

@@ -1,157 +1,77 @@
-"""The assembled system: state vector, right-hand side and the waves the tubes send.
+"""The assembled model: the right-hand side, the waves the tubes send, events and modes.
 
-Everything here is plain arithmetic over floats and arrays (the parameters arrive as a
-:class:`Constants` named tuple of floats), so that compiling it is a compile step.
-
-Continuous state ``y`` (SI units), index constants ``I_*``:
-
-====  =========  ======================================================  ========
-idx   name       meaning                                                 unit
-====  =========  ======================================================  ========
-0     x          piston position (0 mid-stroke, + extends)               m
-1     v          piston velocity                                         m/s
-2     x_s        spool position (+ connects supply to chamber 1)         m
-3     v_s        spool velocity                                          m/s
-4     m1         air in chamber 1 (cap side)                             kg
-5     U1         internal energy of chamber 1's air, m1 c_v T1           J
-6     m2         air in chamber 2 (rod side)                             kg
-7     U2         internal energy of chamber 2's air, m2 c_v T2           J
-8     m_sup1     air from the supply through chamber 1's supply edge    kg
-9     m_ex1      air to the exhaust through chamber 1's exhaust edge    kg
-10    m_sup2     air from the supply through chamber 2's supply edge    kg
-11    m_ex2      air to the exhaust through chamber 2's exhaust edge    kg
-12    m_in1      air delivered into chamber 1 by its tube (or valve)    kg
-13    m_in2      air delivered into chamber 2 by its tube (or valve)    kg
-14    m_br       air moved from chamber 1 to chamber 2 by the bridge    kg
-15    Q1         heat from the wall into chamber 1's gas                 J
-16    Q2         heat from the wall into chamber 2's gas                 J
-====  =========  ======================================================  ========
-
-Rows 8-16 are integrals of flows (quadratures): they feed nothing back. Chamber masses and
-energies are states, so the air accounting balances by construction (to rounding) on any
-integrator. Pressures and temperatures follow from them (:func:`chamber_states`).
-
-Discrete state ``d`` (floats), index constants ``D_*``: piston mode and breakaway
-direction, spool mode and direction (:mod:`pneusim.friction`), the valve command ``u``, and
-the bridge's last command (target opening, opening when commanded, time of command).
+Assembles the seed's submodels (:mod:`~pneusim.model.cylinder`, ...) into one hybrid system
+over the state layout of :mod:`pneusim.model.layout`. Everything here is plain arithmetic
+over floats and arrays (the parameters arrive as a
+:class:`~pneusim.model.constants.Constants` named tuple), marked ``jitable`` so that both
+engines run this one copy: the scipy engine from Python, the compiled engine in machine
+code.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from . import bridging_valve, chambers, control_valve, cylinder, friction, tubes
 from ._jit import jitable
-from .orifice import flow_constants, signed_flow
-from .params import System
-
-I_X, I_V, I_XS, I_VS, I_M1, I_U1, I_M2, I_U2 = range(8)
-I_MSUP1, I_MEX1, I_MSUP2, I_MEX2, I_MIN1, I_MIN2, I_MBR, I_Q1, I_Q2 = range(8, 17)
-NY = 17
-STATE_NAMES = ("x", "v", "x_s", "v_s", "m1", "U1", "m2", "U2", "m_sup1", "m_ex1", "m_sup2",
-               "m_ex2", "m_in1", "m_in2", "m_br", "Q1", "Q2")
-
-D_PMODE, D_PS, D_SMODE, D_SS, D_U, D_BCMD, D_BSTART, D_TCMD = range(8)
-ND = 8
-
-# Algebraic outputs of evaluate(), index constants O_*.
-(O_PV1, O_PV2, O_QSUP1, O_QEX1, O_QSUP2, O_QEX2, O_QIN1, O_QIN2, O_QBR, O_B, O_FF,
- O_FNET, O_V1, O_V2, O_P1, O_T1, O_P2, O_T2) = range(18)
-NO = 18
-
-
-
-class Constants(NamedTuple):
-    """Every number the right-hand side needs, in SI units, derived once from a System."""
-
-    R: float
-    kappa: float
-    mu: float
-    c_p: float
-    k_gas: float
-    C1: float
-    C2: float
-    p_cr: float
-    Pa: float
-    Ta: float
-    Ps: float
-    Ts: float
-    D: float
-    d: float
-    L: float
-    A1: float
-    A2: float
-    Ar: float
-    V01: float
-    V02: float
-    M: float
-    F_L: float
-    F_stick: float
-    F_slip: float
-    dV: float
-    beta: float
-    model: int
-    h: float
-    T_w: float
-    alpha_in: float
-    alpha_out: float
-    alpha: float
-    n_h: float
-    R_h: float
-    p_w: float
-    c_f: float
-    x_s_max: float
-    M_s: float
-    k_s: float
-    c_s: float
-    F_fs: float
-    dV_s: float
-    K_f: float
-    b_lam: float
-    has_tube: bool
-    L_t: float
-    D_t: float
-    A_t: float
-    n_seg: int
-    c_w: float
-    Zc: float
-    tau: float
-    Re_lam: float
-    Re_turb: float
-    A_b: float
-    c_fb: float
-    t_sw: float
-
-
-def build_constants(system: System) -> Constants:
-    """Derive the right-hand side's constants from a validated system."""
-    g, cyl, tb = system.gas, system.cylinder, system.tube
-    C1, C2, p_cr = flow_constants(g.kappa, g.R)
-    T_w = system.chamber.T_w
-    A_t = math.pi * tb.D_t**2 / 4.0
-    c_w = tubes.wave_speed(g.R, T_w, g.kappa, tb.wave_speed == "adiabatic")
-    return Constants(
-        R=g.R, kappa=g.kappa, mu=g.mu, c_p=g.c_p, k_gas=g.k, C1=C1, C2=C2, p_cr=p_cr,
-        Pa=system.ambient.Pa, Ta=system.ambient.T, Ps=system.supply.Ps, Ts=system.supply.T,
-        D=cyl.D, d=cyl.d, L=cyl.L, A1=cyl.A1, A2=cyl.A2, Ar=cyl.Ar, V01=cyl.V01, V02=cyl.V02,
-        M=cyl.M_p + system.load.M_L, F_L=system.load.F_L,
-        F_stick=system.friction.F_stick, F_slip=system.friction.F_slip,
-        dV=system.friction.dV, beta=system.friction.beta,
-        model=chambers.MODELS[system.chamber.model], h=system.chamber.h, T_w=T_w,
-        alpha_in=system.chamber.alpha_in, alpha_out=system.chamber.alpha_out,
-        alpha=system.chamber.alpha,
-        n_h=float(system.valve.n_h), R_h=system.valve.R_h, p_w=system.valve.p_w,
-        c_f=system.valve.c_f, x_s_max=system.valve.x_s_max, M_s=system.valve.M_s,
-        k_s=system.valve.k_s, c_s=system.valve.c_s, F_fs=system.valve.F_fs,
-        dV_s=system.valve.dV_s, K_f=system.valve.K_f, b_lam=system.valve.b_lam,
-        has_tube=tb.L_t > 0.0, L_t=tb.L_t, D_t=tb.D_t, A_t=A_t, n_seg=tb.segments,
-        c_w=c_w, Zc=c_w / A_t, tau=tb.L_t / (tb.segments * c_w) if tb.L_t > 0 else 0.0,
-        Re_lam=tb.Re_lam, Re_turb=tb.Re_turb,
-        A_b=system.bridge.A_b, c_fb=system.bridge.c_f, t_sw=system.bridge.t_sw,
-    )
+from .constants import Constants
+from .layout import (
+    D_BCMD,
+    D_BSTART,
+    D_PMODE,
+    D_PS,
+    D_SMODE,
+    D_SS,
+    D_TCMD,
+    D_U,
+    I_M1,
+    I_M2,
+    I_MBR,
+    I_MEX1,
+    I_MEX2,
+    I_MIN1,
+    I_MIN2,
+    I_MSUP1,
+    I_MSUP2,
+    I_Q1,
+    I_Q2,
+    I_U1,
+    I_U2,
+    I_V,
+    I_VS,
+    I_X,
+    I_XS,
+    ND,
+    NY,
+    O_B,
+    O_FF,
+    O_FNET,
+    O_P1,
+    O_P2,
+    O_PV1,
+    O_PV2,
+    O_QBR,
+    O_QEX1,
+    O_QEX2,
+    O_QIN1,
+    O_QIN2,
+    O_QSUP1,
+    O_QSUP2,
+    O_T1,
+    O_T2,
+    O_V1,
+    O_V2,
+    S_DP,
+    S_P1,
+    S_P2,
+    S_SPEED,
+    S_V,
+    S_X,
+    S_XS,
+)
+from .orifice import signed_flow
 
 
 def n_waves(k: Constants) -> int:
@@ -201,6 +121,51 @@ def initial_state(y: np.ndarray, k: Constants, P1: float, T1: float, P2: float,
     y[I_U1] = y[I_M1] * c_v * T1
     y[I_M2] = P2 * V2 / (k.R * T2)
     y[I_U2] = y[I_M2] * c_v * T2
+
+
+def starting_state(k: Constants, init: dict[str, float],
+                   locked: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The state ``y`` and discrete state ``d`` a run starts from.
+
+    ``init`` holds ``x``, ``v``, ``x_s``, ``P1``, ``T1``, ``P2``, ``T2`` (SI). A locked
+    piston is held where it is; otherwise its mode follows from the forces at the start
+    (:func:`pneusim.model.friction.initial_mode`: into a stop it is held, inside the stick
+    band it sticks unless the force breaks it away). The spool starts held.
+    """
+    y = np.zeros(NY)
+    y[I_X] = init["x"]
+    y[I_V] = 0.0 if locked else init["v"]
+    y[I_XS] = init["x_s"]
+    initial_state(y, k, init["P1"], init["T1"], init["P2"], init["T2"])
+    d = np.zeros(ND)
+    if locked:
+        d[D_PMODE] = friction.LOCKED
+    else:
+        F = net_piston_force(y, y[I_V], k)
+        mode, s, y[I_X], y[I_V] = friction.initial_mode(y[I_X], y[I_V], F, -0.5 * k.L,
+                                                        0.5 * k.L, k.F_stick, k.dV)
+        d[D_PMODE], d[D_PS] = mode, s
+        initial_state(y, k, init["P1"], init["T1"], init["P2"], init["T2"])
+    d[D_SMODE] = friction.HELD
+    return y, d
+
+
+def measure(y: np.ndarray, d: np.ndarray, k: Constants) -> tuple[float, float, float, float]:
+    """What a controller's sensors read: ``(x, v, P1, P2)`` (a held piston reads ``v = 0``)."""
+    P1, _, P2, _, _, _ = chamber_states(y, k)
+    held = int(d[D_PMODE]) in (friction.HELD, friction.LOCKED)
+    return float(y[I_X]), 0.0 if held else float(y[I_V]), float(P1), float(P2)
+
+
+def commands(d: np.ndarray) -> tuple[float, float]:
+    """The commands held in ``d``: ``(u, bridge)``, the valve command and the bridge (1 open)."""
+    return float(d[D_U]), float(d[D_BCMD])
+
+
+@jitable
+def bridge_ramp_end(d: np.ndarray, k: Constants) -> float:
+    """When the bridge's present opening ramp ends (see :func:`bridging_valve.ramp_end`), s."""
+    return bridging_valve.ramp_end(d[D_TCMD], d[D_BCMD], d[D_BSTART], k.t_sw)
 
 
 @jitable
@@ -410,14 +375,6 @@ def initial_waves(k: Constants, P1: float, P2: float) -> np.ndarray:
     return w
 
 
-def tube_content(k: Constants, P: float) -> float:
-    """Air a line at rest at pressure ``P`` holds, ``P A_t L_t / c^2``, kg.
-
-    With the isothermal wave speed this is ``P V_t / (R T_w)``.
-    """
-    return P * k.A_t * k.L_t / (k.c_w * k.c_w) if k.has_tube else 0.0
-
-
 @jitable
 def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: np.ndarray) -> None:
     """Event functions of the piston (``g[0:5]``) and the spool (``g[5:10]``)."""
@@ -434,29 +391,27 @@ def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: np.ndarray) -> No
                                y[I_XS], vs, F_s, -k.x_s_max, k.x_s_max, k.F_fs, k.dV_s)
 
 
-SIGNAL_INDEX = {"x": 0, "v": 1, "speed": 2, "P1": 3, "P2": 4, "dP": 5, "x_s": 6}
-"""Index of each condition signal of :mod:`pneusim.scenario`."""
-
-
 @jitable
 def signal_value(signal: int, y: np.ndarray, d: np.ndarray, k: Constants) -> float:
-    """Value of a condition signal (index into :data:`SIGNAL_INDEX`) in state ``y``."""
+    """Value of a condition signal (its index in :data:`~pneusim.model.layout.SIGNALS`)."""
     held = int(d[D_PMODE]) == friction.HELD or int(d[D_PMODE]) == friction.LOCKED
     v = 0.0 if held else y[I_V]
-    if signal == 0:
+    if signal == S_X:
         return y[I_X]
-    if signal == 1:
+    if signal == S_V:
         return v
-    if signal == 2:
+    if signal == S_SPEED:
         return abs(v)
-    if signal == 6:
+    if signal == S_XS:
         return y[I_XS]
     P1, _, P2, _, _, _ = chamber_states(y, k)
-    if signal == 3:
+    if signal == S_P1:
         return P1
-    if signal == 4:
+    if signal == S_P2:
         return P2
-    return P1 - P2
+    if signal == S_DP:
+        return P1 - P2
+    return math.nan
 
 
 @jitable

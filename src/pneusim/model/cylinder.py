@@ -5,7 +5,7 @@ Geometry (``x = 0`` mid-stroke, ``x`` grows as the rod extends, stops at ``x = +
 - ``V1 = V01 + A1 (L/2 + x)``, ``V2 = V02 + A2 (L/2 - x)``  (m^3)
 - ``A1 = pi D^2 / 4``, ``Ar = pi d^2 / 4``, ``A2 = A1 - Ar``  (m^2)
 
-The stops are hard and inelastic (:mod:`pneusim.friction` holds the piston there), so the
+The stops are hard and inelastic (:mod:`pneusim.model.friction` holds the piston there), so the
 volumes never fall below the dead volumes ``V0i``.
 """
 

@@ -1,7 +1,7 @@
-"""Input and output: parameter and scenario files, ``--set`` values, result files.
+"""Inputs: parameter and scenario files, and ``--set`` values.
 
 Parameter files are TOML, one table per part, keys as the fields of :mod:`pneusim.params`
-(and a ``[solver]`` table of :class:`~pneusim.solver.SolverOptions` fields)::
+(and a ``[solver]`` table of :class:`~pneusim.engines.options.SolverOptions` fields)::
 
     [cylinder]
     D = "40 mm"         # or 0.04 (SI)
@@ -11,120 +11,40 @@ Parameter files are TOML, one table per part, keys as the fields of :mod:`pneusi
     rtol = 1e-5
 
 They load as flat overrides ``{"cylinder.D": 0.04, "supply.Ps": 701325.0,
-"solver.rtol": 1e-5}``, the names that ``--set PART.NAME=VALUE`` uses too.
-
-A value is a number in SI units (m, kg, s, Pa absolute, K), or a string of a number and a
-unit from :data:`UNITS` (``"32 mm"``, ``"7 bar"``, ``"5 cm^3"``, ``"20 degC"``). The unit
-must measure what the parameter measures (its ``unit`` in :mod:`pneusim.params`). A gauge
-pressure (``"6 barg"``) is taken above the ambient pressure in effect where it is read: the
-same file's ``ambient.Pa`` if it sets one, else that of the system it is applied to.
+"solver.rtol": 1e-5}``, the names that ``--set PART.NAME=VALUE`` uses too. Values are read
+with :mod:`pneusim.units`; a gauge pressure is taken above the ambient pressure in effect
+where it is read: the same file's ``ambient.Pa`` if it sets one, else that of the system it
+is applied to.
 
 Scenario files are TOML too (see :func:`load_scenario`). Steps are numbered from 0 in
 messages: ``steps[0]`` is the first ``[[steps]]`` table.
 
-Every problem with an input is raised as :class:`InputError`, whose one-line message names
-the source (a file, or ``--set``), the key and what was expected.
-
-Results are written atomically (:func:`write_outputs`): each file goes to a temporary name
-in its target directory and is renamed into place only once every file is complete.
+Every problem with an input is raised as :class:`~pneusim.errors.InputError`, whose one-line
+message names the source (a file, or ``--set``), the key and what was expected.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import json
-import math
 import os
 import re
-import secrets
 import tomllib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import numpy as np
+from .engines.options import SolverOptions
+from .errors import InputError, ParameterError, ScenarioError
+from .params import COMPONENTS, System, field_meta, parameter_table
+from .scenario import BUILTIN, Condition, Initial, Scenario, Step
+from .units import QUANTITY, expected, quantity
 
-from .analysis import COLUMNS, Result
-from .params import COMPONENTS, Ambient, ParameterError, System, range_text, split_key
-from .scenario import BUILTIN, Condition, Initial, Scenario, ScenarioError, Step
-from .solver import SolverOptions
+_INT = re.compile(r"^[-+]?\d+$")
 
-
-class InputError(ValueError):
-    """Bad input: the message names the source (file or ``--set``), the key and the rule."""
-
-
-class Unit(NamedTuple):
-    """A unit accepted in input values: ``SI value = number * scale + offset``.
-
-    ``si`` is the SI unit it converts to, spelled as in the ``unit`` metadata of
-    :mod:`pneusim.params`. A ``gauge`` unit adds the ambient pressure instead of ``offset``.
-    """
-
-    si: str
-    scale: float
-    offset: float = 0.0
-    gauge: bool = False
-
-
-UNITS: dict[str, Unit] = {
-    # length
-    "m": Unit("m", 1.0),
-    "cm": Unit("m", 1e-2),
-    "mm": Unit("m", 1e-3),
-    "um": Unit("m", 1e-6),
-    # volume
-    "m^3": Unit("m^3", 1.0),
-    "l": Unit("m^3", 1e-3),
-    "cm^3": Unit("m^3", 1e-6),
-    "ml": Unit("m^3", 1e-6),
-    "mm^3": Unit("m^3", 1e-9),
-    # pressure
-    "Pa": Unit("Pa", 1.0),
-    "kPa": Unit("Pa", 1e3),
-    "MPa": Unit("Pa", 1e6),
-    "mbar": Unit("Pa", 1e2),
-    "bar": Unit("Pa", 1e5),
-    "barg": Unit("Pa", 1e5, gauge=True),
-    # time
-    "s": Unit("s", 1.0),
-    "ms": Unit("s", 1e-3),
-    "us": Unit("s", 1e-6),
-    # temperature
-    "K": Unit("K", 1.0),
-    "degC": Unit("K", 1.0, offset=273.15),
-    # mass
-    "kg": Unit("kg", 1.0),
-    "g": Unit("kg", 1e-3),
-    # force
-    "N": Unit("N", 1.0),
-    "kN": Unit("N", 1e3),
-    # velocity
-    "m/s": Unit("m/s", 1.0),
-    "mm/s": Unit("m/s", 1e-3),
-    # viscosity
-    "Pa s": Unit("Pa s", 1.0),
-    "mPa s": Unit("Pa s", 1e-3),
-    # stiffness, damping
-    "N/m": Unit("N/m", 1.0),
-    "N/mm": Unit("N/m", 1e3),
-    "N s/m": Unit("N s/m", 1.0),
-    # gas constant, heat transfer
-    "J/(kg K)": Unit("J/(kg K)", 1.0),
-    "W/(m K)": Unit("W/(m K)", 1.0),
-    "W/(m^2 K)": Unit("W/(m^2 K)", 1.0),
-}
-"""Units accepted in input values: name -> :class:`Unit`. ``barg`` is gauge pressure."""
-
-SOLVER_OPTIONS: dict[str, tuple[str, str, str]] = {
-    f.name: (f.metadata["unit"], range_text(f.metadata), f.metadata["doc"])
-    for f in dataclasses.fields(SolverOptions)
-}
-"""The ``solver.*`` keys: name -> (unit, valid range, description)."""
-
-PARTS = (*COMPONENTS, "solver")
-"""Tables allowed in a parameter file (and in a scenario's ``[parameters]``)."""
+TABLES: dict[str, type] = {**COMPONENTS, "solver": SolverOptions}
+"""Tables allowed in a parameter file (and in a scenario's ``[parameters]``): the system's
+parts and the solver options."""
+PARTS = tuple(TABLES)
 
 _AMBIENT = "ambient.Pa"
 
@@ -136,84 +56,18 @@ class _Spec(NamedTuple):
 
 
 def _names(part: str) -> list[str]:
-    if part == "solver":
-        return list(SOLVER_OPTIONS)
-    return [f.name for f in dataclasses.fields(COMPONENTS[part])]
+    return [f.name for f in dataclasses.fields(TABLES[part])]
 
 
 def _spec(key: str) -> _Spec:
     """Look up the unit, choices and integer flag of ``PART.NAME`` (ParameterError if unknown)."""
-    part, _, name = key.partition(".")
-    if part == "solver":
-        if name not in SOLVER_OPTIONS:
-            raise ParameterError(
-                f"{key!r}: unknown solver option {name!r}; expected one of "
-                + ", ".join(SOLVER_OPTIONS)
-            )
-        unit = SOLVER_OPTIONS[name][0]
-        meta = {f.name: f.metadata for f in dataclasses.fields(SolverOptions)}[name]
-        return _Spec(unit, meta["choices"], meta["integer"])
-    part, name = split_key(key)
-    meta = {f.name: f.metadata for f in dataclasses.fields(COMPONENTS[part])}[name]
+    meta = field_meta(key, TABLES)
     return _Spec(meta["unit"], meta.get("choices"), bool(meta.get("integer")))
 
 
 def option_table() -> list[dict[str, Any]]:
     """Every ``solver.*`` option: key, unit, default, valid range and description."""
-    defaults = {f.name: f.default for f in dataclasses.fields(SolverOptions)}
-    return [
-        {"key": f"solver.{name}", "unit": unit, "default": defaults[name], "range": rng,
-         "doc": doc}
-        for name, (unit, rng, doc) in SOLVER_OPTIONS.items()
-    ]
-
-
-def units_of(si: str) -> list[str]:
-    """Names of the units in :data:`UNITS` that convert to the SI unit ``si``."""
-    return [name for name, u in UNITS.items() if u.si == si]
-
-
-# --- values ---------------------------------------------------------------------------
-
-_QUANTITY = re.compile(
-    r"(?P<num>[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)(?:\s*(?P<unit>\S(?:.*\S)?))?"
-)
-"""A number and an optional unit, matched (``fullmatch``) against stripped text; written
-without ambiguous repetitions so that a long or pathological string is rejected in linear
-time."""
-_INT = re.compile(r"^[-+]?\d+$")
-
-
-def _expected(si: str) -> str:
-    if si == "-":
-        return "a plain number (dimensionless)"
-    return f"a number in {si} or a string with one of the units {', '.join(units_of(si))}"
-
-
-def quantity(text: str, si: str, ambient: float | None = Ambient.Pa) -> float:
-    """Read ``text`` such as ``"32 mm"`` or ``"0.032"`` as a number in the SI unit ``si``.
-
-    A bare number is taken to be in ``si`` already. ``ambient`` (Pa) is added to a gauge
-    pressure (``"6 barg"``); ``None`` refuses gauge values. Raises :class:`ValueError` with a
-    message saying what was expected.
-    """
-    m = _QUANTITY.fullmatch(text.strip())
-    if m is None:
-        raise ValueError(f"cannot read a number; expected {_expected(si)}")
-    number = float(m["num"])
-    name = " ".join((m["unit"] or "").split())
-    if not name:
-        return number
-    unit = UNITS.get(name, Unit(si, 1.0) if name == si else None)
-    if unit is None:
-        raise ValueError(f"unknown unit {name!r}; expected {_expected(si)}")
-    if unit.si != si:
-        raise ValueError(f"unit {name!r} measures {unit.si}, not {si}; expected {_expected(si)}")
-    if unit.gauge:
-        if ambient is None:
-            raise ValueError(f"a gauge unit ({name!r}) cannot be used here; give it absolute")
-        return number * unit.scale + ambient
-    return number * unit.scale + unit.offset
+    return parameter_table({"solver": SolverOptions})
 
 
 def _show(value: Any) -> str:
@@ -237,7 +91,7 @@ def _convert(key: str, value: Any, ambient: float | None) -> Any:
     if isinstance(value, str):
         value = quantity(value, spec.unit, ambient)
     elif isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"expected {_expected(spec.unit)}")
+        raise ValueError(f"expected {expected(spec.unit)}")
     if spec.integer and isinstance(value, float) and value.is_integer():
         value = int(value)
     return value
@@ -389,7 +243,7 @@ def parse_value(text: str) -> Any:
             return int(text)
         except ValueError:  # more digits than Python converts
             return text
-    m = _QUANTITY.fullmatch(text.strip())
+    m = QUANTITY.fullmatch(text.strip())
     if m and not m["unit"]:
         return float(m["num"])
     return text
@@ -452,7 +306,7 @@ def _initial(table: Any, source: str, ambient: float) -> Initial:
         if key not in INITIAL_UNITS:
             raise _unknown(source, "initial.", key, list(INITIAL_UNITS))
         where = f"initial.{key}"
-        if isinstance(value, str) and _QUANTITY.fullmatch(value.strip()):
+        if isinstance(value, str) and QUANTITY.fullmatch(value.strip()):
             try:
                 value = quantity(value, INITIAL_UNITS[key], ambient)
             except ValueError as exc:
@@ -510,7 +364,7 @@ def _step(index: int, table: Any, source: str) -> Step:
             except ValueError as exc:
                 raise InputError(f"{bad}: {exc}") from None
         elif isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{bad}: expected {_expected(unit)}")
+            raise InputError(f"{bad}: expected {expected(unit)}")
         kw[key] = value
     kw.setdefault("name", f"step{index}")
     try:
@@ -604,125 +458,3 @@ def resolve_scenario(
             "or a .toml file"
         )
     return load_scenario(path, base, base_options)
-
-
-# --- output ---------------------------------------------------------------------------
-
-def jsonable(obj: Any) -> Any:
-    """``obj`` with numpy scalars and arrays made plain Python, non-finite floats None."""
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if obj is None or isinstance(obj, (bool, int, float, str)):
-        return obj
-    return str(obj)
-
-
-def write_csv(result: Result, path: str | os.PathLike[str]) -> None:
-    """Write the time series of ``result``, columns and header as in :data:`COLUMNS`."""
-    result.timeseries.to_csv(path, columns=list(COLUMNS), index=False, float_format="%.10g")
-
-
-def write_json(summary: Mapping[str, Any], path: str | os.PathLike[str]) -> None:
-    """Write a summary dict as JSON (None and non-finite numbers as null)."""
-    text = json.dumps(jsonable(summary), indent=2, allow_nan=False)
-    Path(path).write_text(text + "\n", encoding="utf-8")
-
-
-def check_output_dir(out_dir: str | os.PathLike[str]) -> None:
-    """Refuse (:class:`InputError`) an output path that exists but is not a directory."""
-    path = Path(out_dir)
-    for p in (path, *path.parents):
-        if p.exists():
-            if not p.is_dir():
-                raise InputError(f"--out {out_dir}: {p} exists and is not a directory")
-            break
-
-
-def _make_dirs(path: Path, made: list[Path]) -> None:
-    """Create ``path`` and missing parents, recording each one created in ``made``."""
-    missing = []
-    p = path
-    while not p.exists():
-        missing.append(p)
-        p = p.parent
-    for d in reversed(missing):
-        d.mkdir()
-        made.append(d)
-
-
-def write_files(
-    out_dir: str | os.PathLike[str], writers: Mapping[str, Callable[[Path], None]]
-) -> list[Path]:
-    """Write files into ``out_dir`` atomically; return the paths written.
-
-    ``writers`` maps a path relative to ``out_dir`` to a function that writes that file to
-    the path it is given.
-
-    Every file is first written under a temporary name beside its target; only when all are
-    complete are they renamed into place (``os.replace``). On any exception, or an
-    interrupt, the temporaries and any directories made here are removed, so that no
-    half-written file remains, and the exception goes on.
-    """
-    out = Path(out_dir)
-    made: list[Path] = []
-    temps: list[tuple[Path, Path]] = []
-    try:
-        for rel, write in writers.items():
-            target = out / rel
-            _make_dirs(target.parent, made)
-            tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
-            temps.append((tmp, target))
-            write(tmp)
-        for tmp, target in temps:
-            os.replace(tmp, target)
-    except BaseException:
-        for tmp, _ in temps:
-            with contextlib.suppress(OSError):
-                tmp.unlink(missing_ok=True)
-        for d in reversed(made):
-            with contextlib.suppress(OSError):
-                d.rmdir()
-        raise
-    return [target for _, target in temps]
-
-
-def write_outputs(
-    results: Result | tuple[Result, Result, Mapping[str, Any]],
-    out_dir: str | os.PathLike[str],
-    *,
-    plots: bool = True,
-) -> list[Path]:
-    """Write the files of a run or of a comparison into ``out_dir``, atomically.
-
-    A :class:`~pneusim.analysis.Result` gives ``timeseries.csv``, ``summary.json`` and
-    ``run.png``. The ``(plain, bridging, summary)`` triple of
-    :func:`pneusim.analysis.compare` gives ``summary.json`` (the comparison),
-    ``plain/`` and ``bridging/`` each with ``timeseries.csv`` and ``summary.json``, and
-    ``compare.png``. Returns the paths written.
-    """
-    from . import plots as plotting
-
-    writers: dict[str, Callable[[Path], None]] = {}
-    if isinstance(results, Result):
-        run = results
-        writers["timeseries.csv"] = lambda p: write_csv(run, p)
-        writers["summary.json"] = lambda p: write_json(run.summary, p)
-        if plots:
-            writers["run.png"] = lambda p: plotting.plot_run(run, p)
-    else:
-        plain, bridging, summary = results
-        writers["summary.json"] = lambda p: write_json(summary, p)
-        for label, res in (("plain", plain), ("bridging", bridging)):
-            writers[f"{label}/timeseries.csv"] = lambda p, r=res: write_csv(r, p)
-            writers[f"{label}/summary.json"] = lambda p, r=res: write_json(r.summary, p)
-        if plots:
-            writers["compare.png"] = lambda p: plotting.plot_compare(plain, bridging, p)
-    return write_files(out_dir, writers)

@@ -1,0 +1,49 @@
+"""The engines that integrate the model, and what they share.
+
+- :mod:`~pneusim.engines.options`: :class:`SolverOptions`, which choose the engine and its
+  tolerances;
+- :mod:`~pneusim.engines.setup`: the set-up of a run both engines start from (initial
+  state, constants, waves, step bound, scales);
+- :mod:`~pneusim.engines.rules`: the numerical rules both integration loops apply;
+- :mod:`~pneusim.engines.driver`: the scenario's steps and a controller's samples, driven
+  the same way on either engine;
+- :mod:`~pneusim.engines.scipy_engine`: the readable reference, scipy's integrators over the
+  right-hand side in Python;
+- :mod:`~pneusim.engines.compiled`: the fast engine, the model and its own integrator
+  (:mod:`~pneusim.engines.tr_bdf2`) compiled with numba, cached by
+  :mod:`~pneusim.engines.cache`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .options import SolverOptions
+from .setup import set_up
+
+if TYPE_CHECKING:
+    from ..params import System
+    from ..scenario import Scenario
+    from .compiled import CompiledRun
+    from .scipy_engine import ScipyRun
+
+
+def integrate(system: System, scenario: Scenario, options: SolverOptions, *,
+              record: bool = True) -> CompiledRun | ScipyRun:
+    """Run ``scenario`` on ``system`` with the engine ``options.engine``; the finished run.
+
+    ``record=False`` keeps no time series (the compiled engine only; the scipy engine
+    always records). Raises :class:`~pneusim.errors.SimulationError` when the integration
+    cannot go on.
+    """
+    setup = set_up(system, scenario, options)
+    if options.engine == "compiled":
+        from .compiled import CompiledRun
+
+        return CompiledRun(setup, record=record).run()
+    from .scipy_engine import ScipyRun
+
+    return ScipyRun(setup).run()
+
+
+__all__ = ["SolverOptions", "integrate", "set_up"]

@@ -1,0 +1,489 @@
+"""The compiled engine: the same model, integrated in machine code.
+
+The right-hand side, the mode switches and the condition signals are those of
+:mod:`pneusim.model.assembly` (one copy of every equation, marked ``jitable``), the set-up
+and the numerical rules those of :mod:`~pneusim.engines.setup` and
+:mod:`~pneusim.engines.rules`, shared with the scipy engine. Compiled with numba, this
+module adds what that engine takes from scipy and Python:
+
+- the integrator, TR-BDF2 (:mod:`~pneusim.engines.tr_bdf2`), whose Jacobian is refreshed
+  only when Newton converges slowly and whose matrix is kept when the step would grow by
+  less than 20 %;
+- switches located on the step's cubic Hermite interpolant by the Illinois method
+  (:func:`first_switch`), then made (:func:`make_switch`);
+- the delay history and the recorded rows in growing arrays (:mod:`~pneusim.engines.buffers`).
+
+The scenario's steps, and the samples of a controller, are driven by
+:func:`pneusim.engines.driver.drive`; each stretch of held commands is one call of
+:func:`integrate_span`, which keeps the run's state (and the delay history) between calls
+in the run-state vectors ``sv`` and ``iv``. Failures come back as a status code with the
+time and the state, raised by :class:`CompiledRun` as :class:`~pneusim.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import SimulationError
+from ..model import assembly, friction
+from ..model.layout import N_DYN, ND, NO, NY, STATE_OK, state_problem
+from . import rules, tr_bdf2
+from .buffers import record, record_span, store_waves
+from .cache import compiled, ready, recovering
+from .driver import CompiledCondition, Sample, StepRecord, drive
+from .setup import RunSetup
+from .tr_bdf2 import A_Z, B_Y, C_ERR, DG, GAMMA
+
+N_EV = 2 * friction.N_EVENTS + 1
+"""Event functions: five of the piston, five of the spool, the step's condition."""
+OK = STATE_OK
+
+# Slots of the float and integer run-state vectors kept between calls of integrate_span.
+S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL = range(5)
+N_S = 5
+J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ = range(9)
+N_J = 9
+
+
+class Tolerances(NamedTuple):
+    """How closely and how far a run integrates."""
+
+    rtol: float
+    atol: np.ndarray
+    scale: np.ndarray
+    max_step: float
+    dt_out: float
+    max_steps: int
+
+
+@compiled()
+def events(y, k, d, sig, sign, thr, g):
+    """Event functions in state ``y``: the bodies', then the step's condition.
+
+    The condition's value is ``sign (s - thr)`` of signal ``sig``; inactive for ``sig < 0``.
+    """
+    assembly.body_events(y, k, d, g)
+    if sig >= 0:
+        g[N_EV - 1] = sign * (assembly.signal_value(sig, y, d, k) - thr)
+    else:
+        g[N_EV - 1] = friction.INACTIVE
+
+
+@compiled()
+def first_switch(t, h, t1, y, f0, y1, f1, k, d, sig, sign, thr, g_old, g_new, g_tmp, ye):
+    """The earliest event crossing zero within the step ``(t, t1]``: ``(event, s)``.
+
+    ``g_old`` and ``g_new`` are the event values at the step's ends; ``s`` is the fraction
+    of the step ``h`` where the event fires (the right end of the final bracket, so it has
+    fired there), ``(-1, 2.0)`` when none does. Each crossing is located on the step's
+    interpolant by the Illinois method, to 1e-13 s; ``g_tmp`` and ``ye`` are scratch.
+    """
+    ie = -1
+    s_best = 2.0
+    for e in range(N_EV):
+        if g_old[e] < 0.0 <= g_new[e]:
+            lo = 0.0
+            hi = 1.0
+            glo = g_old[e]
+            ghi = g_new[e]
+            side = 0
+            for _ in range(100):
+                sm = (lo * ghi - hi * glo) / (ghi - glo)
+                tr_bdf2.hermite(sm, h, y, f0, y1, f1, ye)
+                events(ye, k, d, sig, sign, thr, g_tmp)
+                gm = g_tmp[e]
+                if gm >= 0.0:
+                    hi = sm
+                    ghi = gm
+                    if side == 1:
+                        glo *= 0.5
+                    side = 1
+                else:
+                    lo = sm
+                    glo = gm
+                    if side == -1:
+                        ghi *= 0.5
+                    side = -1
+                if (hi - lo) * h <= 1e-13 * max(1.0, t1):
+                    break
+            if hi < s_best:
+                s_best = hi
+                ie = e
+    return ie, s_best
+
+
+@compiled()
+def make_switch(ie, y, ye, k, d, sig, sign, thr, level, g):
+    """Put the run in its state ``ye`` after event ``ie`` (``g`` is scratch).
+
+    Returns whether the step's condition is met: the condition itself fired, or a mode
+    switch made it come true.
+    """
+    for i in range(NY):
+        y[i] = ye[i]
+    if ie == N_EV - 1:
+        return True
+    events(y, k, d, sig, sign, thr, g)
+    g_pre = g[N_EV - 1]
+    assembly.apply_body_event(ie, y, d, k)
+    assembly.settle_modes(y, d, k)
+    events(y, k, d, sig, sign, thr, g)
+    return sig >= 0 and g[N_EV - 1] >= 0.0 and (level or g_pre < 0.0)
+
+
+@compiled()
+def send_waves(t, y, k, d, ht, hw, hn, tau_keep, dy, out, waves):
+    """Store the waves the tubes send at ``(t, y)``; returns ``(ht, hw, hn)``."""
+    assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
+    assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
+    return store_waves(t, ht, hw, hn, waves, tau_keep)
+
+
+@compiled(entry=True, nogil=True)
+def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows, rec,
+                   y_fail):
+    """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
+
+    The condition ``cond = (signal, sign, threshold, level)`` is ``sign (s - threshold) >=
+    0`` (``signal < 0``: none), found where it crosses zero and, for a ``level`` condition,
+    wherever a mode switch leaves it >= 0 (a crossing one also fires when a switch makes it
+    jump across zero). The state ``y``, the discrete state ``d`` and the run-state vectors
+    ``sv`` (time, step size, ...) and ``iv`` (history and record counts, step and event
+    counts) are updated in place, so a run is any sequence of calls: one per scenario step,
+    or one per controller sample.
+
+    Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
+    arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
+    and the state where it failed.
+    """
+    t = sv[S_T]
+    h = sv[S_H]
+    t_last_event = sv[S_TLAST]
+    tau_keep = sv[S_TAU_KEEP]
+    hn = iv[J_HN]
+    nrec = iv[J_NREC]
+    n_out = iv[J_NOUT]
+    n_steps = iv[J_NSTEPS]
+    n_fev = iv[J_NFEV]
+    n_jev = iv[J_NJEV]
+    n_rej = iv[J_NREJ]
+    same_time = iv[J_SAME]
+    rtol, atol, scale, max_step, dt_out, max_steps = tol
+    sig, sign, thr, level = cond
+    f0 = np.empty(NY)
+    f1 = np.empty(NY)
+    fz = np.empty(NY)
+    dy = np.empty(NY)
+    out = np.empty(NO)
+    J = np.zeros((NY, NY))
+    Minv = np.empty((N_DYN, N_DYN))
+    C = np.empty((NY - N_DYN, N_DYN))
+    z = np.empty(NY)
+    b = np.empty(NY)
+    y1 = np.empty(NY)
+    r = np.empty(NY)
+    delta = np.empty(NY)
+    est = np.empty(NY)
+    err = np.empty(NY)
+    wt = np.empty(NY)
+    yp = np.empty(NY)
+    ye = np.empty(NY)
+    g_old = np.empty(N_EV)
+    g_new = np.empty(N_EV)
+    g_tmp = np.empty(N_EV)
+    waves = np.empty(hw.shape[1])
+    status = OK
+    hit = False
+    while t < t_end and not hit and status == OK:
+        t_bound = rules.span_bound(t, t_end, d, k)
+        if rules.negligible(t, t_bound):
+            t = t_bound
+            continue
+        # --- (re)start: slope, Jacobian and event values at the present point ---
+        assembly.evaluate(t, y, k, d, ht, hw, hn, f0, out)
+        tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+        n_fev += 1 + N_DYN
+        n_jev += 1
+        fresh = True
+        h_matrix = -1.0
+        events(y, k, d, sig, sign, thr, g_old)
+        switched = False
+        while not switched:
+            # --- step size: at most max_step, stretched or cut to land on the bound ---
+            h = min(h, max_step)
+            if t + h >= t_bound or (t_bound - (t + h) < 1e-3 * h and t_bound - t <= max_step):
+                h = t_bound - t
+            if h <= 1e-14 * max(1.0, abs(t)):
+                status = rules.E_STEPSIZE
+                sv[S_TFAIL] = t
+                y_fail[:] = y
+                break
+            if h != h_matrix:
+                tr_bdf2.newton_matrix(J, h, Minv, C)
+                h_matrix = h
+            # --- TR-BDF2 stage 1, trapezoidal rule to t + gamma h: z = y + DG h (f0 + f(z)) ---
+            for i in range(NY):
+                wt[i] = atol[i] + rtol * abs(y[i])
+            for i in range(NY):
+                b[i] = y[i] + DG * h * f0[i]
+                z[i] = y[i] + GAMMA * h * f0[i]
+            ok, iters = tr_bdf2.newton(t + GAMMA * h, z, b, h, k, d, ht, hw, hn, Minv, C, wt, fz,
+                                       out, r, delta)
+            n_fev += iters
+            if ok:
+                # The stage's slope from its own equation, f(z) = (z - b) / (DG h), which the
+                # converged stage satisfies: one evaluation fewer per step.
+                for i in range(NY):
+                    fz[i] = (z[i] - b[i]) / (DG * h)
+                # --- stage 2, BDF2 to t + h: y1 = A_Z z - B_Y y + DG h f(y1); predictor:
+                # the quadratic through y, f0 and z ---
+                cq = 1.0 / (GAMMA * GAMMA)
+                for i in range(NY):
+                    b[i] = A_Z * z[i] - B_Y * y[i]
+                    y1[i] = y[i] + h * f0[i] + (z[i] - y[i] - GAMMA * h * f0[i]) * cq
+                ok, it2 = tr_bdf2.newton(t + h, y1, b, h, k, d, ht, hw, hn, Minv, C, wt, f1,
+                                         out, r, delta)
+                iters += it2
+                n_fev += it2
+            if not ok:  # Newton failed: a fresh Jacobian first, then a shorter step
+                n_rej += 1
+                if not fresh:
+                    tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy,
+                                     out)
+                    n_fev += N_DYN
+                    n_jev += 1
+                    fresh = True
+                else:
+                    h *= 0.25
+                h_matrix = -1.0
+                continue
+            assembly.hold_still(y1, y, d)
+            assembly.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
+            n_fev += 1
+            # --- error norm: the local error estimate from the three slopes, filtered
+            # through the Newton matrix, weighted by the tolerances ---
+            for i in range(NY):
+                est[i] = 2.0 * C_ERR * h * (f0[i] / GAMMA - fz[i] / (GAMMA * (1.0 - GAMMA))
+                                            + f1[i] / (1.0 - GAMMA))
+            tr_bdf2.solve(Minv, C, est, err)
+            for i in range(NY):
+                wt[i] = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
+            en = tr_bdf2.wnorm(err, wt)
+            if not math.isfinite(en):
+                en = 1e10
+            fac = 0.9 * en ** (-1.0 / 3.0) if en > 0.0 else 5.0
+            fac = min(5.0, max(0.2, fac))
+            if en > 1.0:
+                n_rej += 1
+                h *= fac
+                continue
+            # --- the tubes' waves may change only so much in one step (rules) ---
+            if k.has_tube:
+                # out holds the outputs at t + h: the waves the tubes would send there.
+                assembly.emitted_waves(t + h, k, ht, hw, hn, out, waves)
+                dw = rules.wave_change(waves, hw[hn - 1], k.Ps)
+                if rules.wave_rejects(dw, h, k.tau):
+                    n_rej += 1
+                    h *= rules.wave_retry_factor(dw)
+                    continue
+                fac = min(fac, rules.wave_growth(dw))
+            # --- the new state must be one the model can go on from ---
+            status = state_problem(y1)
+            if status == OK and n_steps + 1 > max_steps:
+                status = rules.E_MAXSTEPS
+            if status != OK:
+                sv[S_TFAIL] = t + h
+                y_fail[:] = y1
+                break
+            n_steps += 1
+            t1 = t + h
+            if t_bound - t1 < 1e-12 * max(1.0, abs(t_bound)):
+                t1 = t_bound
+            # --- switch location: the earliest event that crossed zero in the step ---
+            events(y1, k, d, sig, sign, thr, g_new)
+            crossed = False
+            for e in range(N_EV):
+                crossed = crossed or g_old[e] < 0.0 <= g_new[e]
+            ie = -1
+            if crossed:
+                ie, s_best = first_switch(t, h, t1, y, f0, y1, f1, k, d, sig, sign, thr, g_old,
+                                          g_new, g_tmp, ye)
+            if ie >= 0:
+                # --- event handling: end the step at the switch, make it, restart ---
+                te = t + s_best * h
+                tr_bdf2.hermite(s_best, h, y, f0, y1, f1, ye)
+                status = state_problem(ye)
+                if status != OK:
+                    sv[S_TFAIL] = te
+                    y_fail[:] = ye
+                    break
+                if record_rows:
+                    rec, nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw,
+                                                   hn, step, dt_out, n_out, rec, nrec, yp,
+                                                   dy, out)
+                if k.has_tube:
+                    ht, hw, hn = send_waves(te, ye, k, d, ht, hw, hn, tau_keep, dy, out, waves)
+                same_time = rules.same_time_events(te, t_last_event, same_time)
+                t_last_event = te
+                if same_time > rules.MAX_SAME_TIME_EVENTS:
+                    status = rules.E_CHATTER
+                    sv[S_TFAIL] = te
+                    y_fail[:] = ye
+                    break
+                iv[J_NEVENTS] += 1
+                t = te
+                h = max(0.5 * h, 1e-7)
+                hit = make_switch(ie, y, ye, k, d, sig, sign, thr, level, g_tmp)
+                switched = True
+                continue
+            # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
+            if record_rows:
+                rec, nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn,
+                                               step, dt_out, n_out, rec, nrec, yp, dy,
+                                               out)
+            if k.has_tube:
+                if t1 != t + h:  # snapped to the bound: the waves sent there
+                    ht, hw, hn = send_waves(t1, y1, k, d, ht, hw, hn, tau_keep, dy, out, waves)
+                else:  # waves holds the waves sent at t + h, from the check above
+                    ht, hw, hn = store_waves(t1, ht, hw, hn, waves, tau_keep)
+            t = t1
+            for i in range(NY):
+                y[i] = y1[i]
+                f0[i] = f1[i]
+            for e in range(N_EV):
+                g_old[e] = g_new[e]
+            fresh = False
+            if iters > tr_bdf2.SLOW_NEWTON:
+                tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                n_fev += N_DYN
+                n_jev += 1
+                fresh = True
+                h_matrix = -1.0
+            if not 1.0 <= fac <= 1.2:  # a step a little longer is not worth a new matrix
+                h *= fac
+            if t >= t_bound:
+                break
+    sv[S_T] = t
+    sv[S_H] = h
+    sv[S_TLAST] = t_last_event
+    iv[J_HN] = hn
+    iv[J_NREC] = nrec
+    iv[J_NOUT] = n_out
+    iv[J_NSTEPS] = n_steps
+    iv[J_NFEV] = n_fev
+    iv[J_NJEV] = n_jev
+    iv[J_NREJ] = n_rej
+    iv[J_SAME] = same_time
+    return status, hit, ht, hw, rec
+
+
+@compiled(entry=True)
+def set_commands(t, y, d, k, u, bridge):
+    """Compiled :func:`pneusim.model.assembly.set_commands`."""
+    assembly.set_commands(t, y, d, k, u, bridge)
+
+
+@compiled(entry=True)
+def record_point(k, y, d, sv, iv, ht, hw, step, rec):
+    """Record the present point unless it is recorded already; returns the records."""
+    nrec = iv[J_NREC]
+    t = sv[S_T]
+    if nrec == 0 or rec[0][nrec - 1] < t:
+        rec, nrec = record(t, y, k, d, ht, hw, iv[J_HN], step, rec, nrec, np.empty(NY),
+                           np.empty(NO))
+        iv[J_NREC] = nrec
+    return rec
+
+
+class CompiledRun:
+    """A run on the compiled engine, shaped like the scipy engine's for the analysis."""
+
+    def __init__(self, setup: RunSetup, record: bool = True) -> None:
+        self.setup = setup
+        self.system = setup.system
+        self.k = setup.k
+        self.record = record
+        self.options = setup.options
+        self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.scale,
+                              float(setup.max_step), float(setup.options.dt_out),
+                              int(setup.options.max_steps))
+        self._start()
+
+    def run(self) -> CompiledRun:
+        """Drive the scenario's steps to the end; returns the finished run."""
+        recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
+        nrec = int(self.iv[J_NREC])
+        self.rows_t, self.rows_y, self.rows_o, self.rows_d, self.rows_step = (
+            a[:nrec] for a in self.rec)
+        self.n_steps = int(self.iv[J_NSTEPS])
+        self.n_events = int(self.iv[J_NEVENTS])
+        self.n_fev = int(self.iv[J_NFEV])
+        self.n_jev = int(self.iv[J_NJEV])
+        self.n_rejected = int(self.iv[J_NREJ])
+        self.history_rows = int(self.ht.size)
+        return self
+
+    def _start(self) -> None:
+        """Put the run at its initial state, with empty history and records."""
+        setup, k = self.setup, self.k
+        self.y0 = setup.y0.copy()
+        self.y = setup.y0.copy()
+        self.d = setup.d0.copy()
+        w0 = setup.w0 if setup.w0.size else np.zeros(1)
+        self.ht = np.empty(1024)
+        self.hw = np.empty((1024, w0.size))
+        self.ht[0] = 0.0
+        self.hw[0, :] = w0
+        self.sv = np.zeros(N_S)
+        self.sv[S_H] = setup.first_step
+        self.sv[S_TLAST] = -1.0
+        self.sv[S_TAU_KEEP] = (k.tau + setup.max_step) * 1.5
+        self.iv = np.zeros(N_J, dtype=np.int64)
+        self.iv[J_HN] = 1
+        self.iv[J_NOUT] = 1
+        cap = 1024 if self.record else 1
+        self.rec = (np.empty(cap), np.empty((cap, NY)), np.empty((cap, NO)),
+                    np.empty((cap, ND)), np.empty(cap, dtype=np.int64))
+        self.y_fail = np.zeros(NY)
+        self.step_index = 0
+        self.steps: list[StepRecord] = []
+        self.samples: list[Sample] = []
+
+    @property
+    def t(self) -> float:
+        """The present time, s."""
+        return float(self.sv[S_T])
+
+    def command(self, u: float, bridge: int) -> None:
+        """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
+        ready(set_commands)
+        set_commands(self.sv[S_T], self.y, self.d, self.k, u, bridge)
+
+    def record_point(self) -> None:
+        """Record the present point unless it is recorded already."""
+        if self.record:
+            ready(record_point)
+            self.rec = record_point(self.k, self.y, self.d, self.sv, self.iv, self.ht,
+                                    self.hw, self.step_index, self.rec)
+
+    def advance(self, t_end: float, cond: CompiledCondition | None,
+                level: bool = False) -> bool:
+        """Integrate to ``t_end`` or the condition; whether the condition ended it."""
+        sig, sign, thr = (-1, 0.0, 0.0) if cond is None else cond
+        ready(integrate_span)
+        try:
+            status, hit, self.ht, self.hw, self.rec = integrate_span(
+                self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                (int(sig), float(sign), float(thr), bool(level)), float(t_end),
+                self.step_index, self.tol, self.record, self.rec, self.y_fail)
+        except RuntimeError as exc:  # raised inside the compiled code (no time known there)
+            raise SimulationError(str(exc), self.t, self.y) from exc
+        if status != OK:
+            reason = rules.REASONS[int(status)]
+            if status == rules.E_MAXSTEPS:
+                reason = f"more than {self.options.max_steps} integration steps"
+            raise SimulationError(reason, float(self.sv[S_TFAIL]), self.y_fail.copy())
+        return bool(hit)

@@ -1,0 +1,177 @@
+"""The scenario's steps and a controller's samples, driven alike on either engine.
+
+An engine's run object integrates stretches of held commands (:class:`EngineRun`); this
+module decides what those stretches are: each step of the scenario sets its commands and
+runs until its duration, its condition or its timeout ends it; a step with a controller is
+cut into sample periods, the controller read and its commands applied at each sample
+(zero-order hold). What happened is kept as one :class:`StepRecord` per step and one
+:class:`Sample` per controller sample.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from ..control import Measurement, read_command
+from ..model import assembly
+from ..model.constants import Constants
+from ..model.layout import SIGNAL_INDEX
+from ..params import System
+from ..scenario import Condition, Scenario, Step
+
+CompiledCondition = tuple[int, float, float]
+"""``(signal index, sign, threshold)``: the condition holds where ``sign (s - thr) >= 0``."""
+
+
+@dataclass
+class StepRecord:
+    """What happened in one step of the scenario."""
+
+    index: int
+    name: str
+    phase: str
+    t_start: float
+    t_end: float
+    ended_by: str
+    """``duration``, ``condition`` or ``timeout``."""
+    y_start: np.ndarray
+    y_end: np.ndarray
+    d_start: np.ndarray
+    """The discrete state (modes, commands) when the step began."""
+
+
+class Sample(NamedTuple):
+    """One controller sample: the measurement and the command applied until the next."""
+
+    t: float
+    step: int
+    x: float
+    v: float
+    P1: float
+    P2: float
+    u: float
+    bridge: float
+
+
+class EngineRun(Protocol):
+    """What an engine's run offers the driver."""
+
+    system: System
+    k: Constants
+    y: np.ndarray
+    d: np.ndarray
+    step_index: int
+    steps: list[StepRecord]
+    samples: list[Sample]
+
+    @property
+    def t(self) -> float:
+        """The present time, s."""
+        ...
+
+    def command(self, u: float, bridge: int) -> None:
+        """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
+        ...
+
+    def advance(self, t_end: float, cond: CompiledCondition | None,
+                level: bool = False) -> bool:
+        """Integrate to ``t_end`` or the condition; whether the condition ended it.
+
+        ``level``: the condition holds whenever its value is >= 0 (``>=``, ``<=``), not
+        only when it crosses zero.
+        """
+        ...
+
+    def record_point(self) -> None:
+        """Record the present point unless it is recorded already."""
+        ...
+
+
+def condition_jumped(g_before: float, g_after: float, level: bool) -> bool:
+    """Whether a switch of mode (a stop, sticking) made the step's condition come true.
+
+    A mode switch can move a signal in a jump (the velocity to zero at a stop): a level
+    condition holds if its value is now >= 0, a crossing one if the jump crossed zero.
+    """
+    return g_after >= 0.0 and (level or g_before < 0.0)
+
+
+def compile_condition(cond: Condition, system: System) -> CompiledCondition:
+    """``(signal index, sign, threshold)``: the event function is ``sign (s - threshold)``."""
+    sign = 1.0 if cond.op in (">=", "rises_above") else -1.0
+    return SIGNAL_INDEX[cond.signal], sign, cond.threshold(system)
+
+
+def condition_holds(cond: CompiledCondition, y: np.ndarray, d: np.ndarray,
+                    k: Constants) -> bool:
+    """Whether the condition's value is >= 0 in state ``(y, d)``."""
+    signal, sign, threshold = cond
+    return sign * (assembly.signal_value(signal, y, d, k) - threshold) >= 0.0
+
+
+def measure(run: EngineRun, t_step: float) -> Measurement:
+    """What a controller reads in the run's present state."""
+    x, v, P1, P2 = assembly.measure(run.y, run.d, run.k)
+    return Measurement(float(run.t), float(t_step), x, v, P1, P2)
+
+
+def _run_controller(run: EngineRun, step: Step, index: int, t_end: float,
+                    cond: CompiledCondition | None, level: bool) -> bool:
+    """Sample ``step.controller`` from now to ``t_end`` or the condition (zero-order hold)."""
+    ctrl = step.controller
+    what = f"step {step.name!r}: controller {getattr(ctrl, 'name', type(ctrl).__name__)!r}"
+    ctrl.reset(run.system)
+    t0 = run.t
+    ts = float(ctrl.sample_time)
+    n = 0
+    while True:
+        t_sample = t0 + n * ts
+        if t_end - t_sample <= 1e-12 * max(1.0, abs(t_end)):
+            return False
+        m = measure(run, t_sample - t0)
+        try:
+            out = ctrl.update(m)
+        except Exception as exc:
+            exc.add_note(f"raised by the {what} at t = {run.t:.6g} s")
+            raise
+        u, bridge = read_command(out, run.t, what)
+        run.command(u, bridge)
+        run.samples.append(Sample(m.t, index, m.x, m.v, m.P1, m.P2,
+                                  *assembly.commands(run.d)))
+        n += 1
+        if run.advance(min(t0 + n * ts, t_end), cond, level):
+            return True
+
+
+def drive(run: EngineRun, system: System, scenario: Scenario) -> None:
+    """Run the steps of ``scenario`` on an engine's run object."""
+    run.record_point()
+    for index, step in enumerate(scenario.steps):
+        run.step_index = index
+        if step.controller is None:
+            run.command(math.nan if step.valve is None else step.valve,
+                        -1 if step.bridge is None else int(step.bridge))
+        y_start = run.y.copy()
+        d_start = run.d.copy()
+        t_start = run.t
+        cond = None
+        if step.until is not None:
+            cond = compile_condition(step.until, system)
+            t_end = t_start + step.timeout
+        else:
+            t_end = t_start + step.duration  # type: ignore[operator]
+        level = step.until is not None and step.until.op in (">=", "<=")
+        if cond is not None and level and condition_holds(cond, run.y, run.d, run.k):
+            hit = True
+        elif step.controller is not None:
+            hit = _run_controller(run, step, index, t_end, cond, level)
+        else:
+            hit = run.advance(t_end, cond, level)
+        ended_by = "duration" if cond is None else ("condition" if hit else "timeout")
+        run.record_point()
+        run.steps.append(StepRecord(index, step.name, step.phase, t_start, run.t, ended_by,
+                                    y_start, run.y.copy(), d_start))

@@ -1,0 +1,35 @@
+"""How a run is integrated: the engine, its method and tolerances, the output grid.
+
+Validated like the parameters (``solver.NAME`` in files and on the command line).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..params import Component, param
+
+METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853")
+"""scipy's integration methods the scipy engine offers."""
+ENGINES = ("scipy", "compiled")
+
+
+@dataclass(frozen=True)
+class SolverOptions(Component):
+    """How to integrate: engine, method, tolerances, step limits and the output grid."""
+
+    part = "solver"
+
+    engine: str = param("compiled", "-", "integration engine: the compiled one, or scipy's "
+                        "integrators (the readable reference)", choices=ENGINES)
+    method: str = param("Radau", "-", "scipy integration method (engine scipy)",
+                        choices=METHODS)
+    rtol: float = param(1e-6, "-", "relative tolerance (atol = rtol x typical state size)",
+                        gt=0, lt=0.1)
+    max_step: float = param(1e-2, "s", "largest integration step (also at most one tube "
+                            "segment's delay)", gt=0)
+    dt_out: float = param(1e-3, "s", "spacing of the output time grid", gt=0)
+    max_steps: int = param(2_000_000, "-", "most integration steps before a run is abandoned",
+                           ge=1, integer=True)
+    max_rows: int = param(500_000, "-", "most rows of time series a run may keep (a longer "
+                          "run needs a larger dt_out)", ge=1, integer=True)

@@ -1,0 +1,101 @@
+"""The numerical rules both integration loops apply, each written once.
+
+The scipy engine calls these from Python, the compiled engine from machine code (they are
+``jitable``); a rule changed here changes both engines alike.
+
+- A stretch of held commands is integrated to its end or to the end of the bridge's
+  opening ramp, whichever comes first (:func:`span_bound`): the ramp's corner is a kink in
+  the right-hand side. A stretch shorter than :func:`negligible` is skipped.
+- The tubes' delay history is linear between accepted steps, so a step may change the waves
+  the tubes send by at most :data:`WAVE_STEP` of the supply pressure
+  (:func:`wave_change`, :func:`wave_rejects`); a rejected step is retried shorter
+  (:func:`wave_retry_factor`) and the next step may grow only as far as the waves allow
+  (:func:`wave_growth`).
+- Switches at one instant over and over are chattering (Zeno behaviour): more than
+  :data:`MAX_SAME_TIME_EVENTS` in a row end the run (:func:`same_time_events`).
+- Jacobians are forward differences with the step :func:`fd_step`.
+- Why a run failed is said in the words of :data:`REASONS`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model import assembly
+from ..model._jit import jitable
+from ..model.constants import Constants
+from ..model.layout import STATE_PROBLEMS
+from ..model.tubes import WAVE_H_MIN, WAVE_STEP
+
+FIRST_STEP = 1e-5
+"""The first step a run tries, s (at most the longest step)."""
+SAME_TIME = 1e-12
+"""Two switches closer than this (s) happen at one instant."""
+MAX_SAME_TIME_EVENTS = 50
+"""More switches than this in a row at one instant end the run as chattering."""
+
+E_MAXSTEPS = 4
+E_STEPSIZE = 5
+E_CHATTER = 6
+REASONS = {
+    **STATE_PROBLEMS,
+    E_MAXSTEPS: "more than the allowed number of integration steps",
+    E_STEPSIZE: "the step size fell below the smallest the integrator can take",
+    E_CHATTER: "switching without end (chattering)",
+}
+"""Why a run cannot go on, by status code (the state's problems of
+:data:`pneusim.model.layout.STATE_PROBLEMS`, then the integrator's)."""
+
+
+@jitable
+def negligible(t: float, t_bound: float) -> bool:
+    """Whether the stretch from ``t`` to ``t_bound`` is too short to integrate."""
+    return t_bound - t <= 1e-12 * max(1.0, abs(t_bound))
+
+
+@jitable
+def span_bound(t: float, t_end: float, d: np.ndarray, k: Constants) -> float:
+    """Where the integration from ``t`` must stop: ``t_end``, or the end of the bridge ramp."""
+    ramp = assembly.bridge_ramp_end(d, k)
+    if t < ramp < t_end:
+        return ramp
+    return t_end
+
+
+@jitable
+def wave_change(w: np.ndarray, w_last: np.ndarray, Ps: float) -> float:
+    """Largest change of the waves ``w`` from the last stored ``w_last``, per ``Ps``."""
+    dw = 0.0
+    for j in range(w.size):
+        dw = max(dw, abs(w[j] - w_last[j]))
+    return dw / Ps
+
+
+@jitable
+def wave_rejects(dw: float, h: float, tau: float) -> bool:
+    """Whether a step of ``h`` that changed the waves by ``dw`` (per Ps) is too long."""
+    return dw > WAVE_STEP and h > WAVE_H_MIN * tau
+
+
+@jitable
+def wave_retry_factor(dw: float) -> float:
+    """By how much to shorten a step the waves rejected."""
+    return max(0.1, 0.9 * WAVE_STEP / dw)
+
+
+@jitable
+def wave_growth(dw: float) -> float:
+    """The most the next step may grow after one that changed the waves by ``dw``."""
+    return max(0.2, 0.9 * WAVE_STEP / dw) if dw > 0.0 else 5.0
+
+
+@jitable
+def same_time_events(te: float, t_last: float, count: int) -> int:
+    """How many switches in a row have happened at one instant, with one more at ``te``."""
+    return count + 1 if te - t_last < SAME_TIME else 0
+
+
+@jitable
+def fd_step(yj: float, scale_j: float) -> float:
+    """The forward-difference step for a Jacobian column of a state of value ``yj``."""
+    return 1.5e-8 * max(abs(yj), scale_j)

@@ -1,0 +1,96 @@
+"""The numbers the right-hand side reads: every parameter, and what is derived from them.
+
+:class:`Constants` is a named tuple built from one declaration: a field for every parameter
+of :class:`pneusim.params.System` (named by the parameter's ``const`` name, its field name
+unless two parts would clash), followed by the quantities of :data:`DERIVED`. Adding a
+parameter therefore means declaring it in :mod:`pneusim.params` and reading it (``k.NAME``)
+where the model uses it; nothing here changes.
+
+Values are SI floats, integers where the parameter is an integer, and a parameter with
+choices is the index of its value among them (``chamber.model``: 0 thermal, 1 isothermal,
+2 polytropic, as :data:`pneusim.model.chambers.MODELS`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+from ..params import COMPONENTS, System
+from . import tubes
+from .orifice import flow_constants
+
+
+def _tube_wave_speed(s: System) -> float:
+    return tubes.wave_speed(s.gas.R, s.chamber.T_w, s.gas.kappa,
+                            s.tube.wave_speed == "adiabatic")
+
+
+DERIVED: dict[str, tuple[type, Callable[[System], Any]]] = {
+    "c_p": (float, lambda s: s.gas.c_p),
+    "C1": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[0]),
+    "C2": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[1]),
+    "p_cr": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[2]),
+    "A1": (float, lambda s: s.cylinder.A1),
+    "A2": (float, lambda s: s.cylinder.A2),
+    "Ar": (float, lambda s: s.cylinder.Ar),
+    "M": (float, lambda s: s.cylinder.M_p + s.load.M_L),
+    "has_tube": (bool, lambda s: s.tube.L_t > 0.0),
+    "A_t": (float, lambda s: math.pi * s.tube.D_t**2 / 4.0),
+    "c_w": (float, _tube_wave_speed),
+    "Zc": (float, lambda s: _tube_wave_speed(s) / (math.pi * s.tube.D_t**2 / 4.0)),
+    "tau": (float, lambda s: s.tube.L_t / (s.tube.segments * _tube_wave_speed(s))
+            if s.tube.L_t > 0 else 0.0),
+    "A_b": (float, lambda s: s.bridge.A_b),
+}
+"""Derived constants: name -> (type, how it follows from the system). Each documented where
+the model uses it: ``c_p`` specific heat at constant pressure, ``C1``, ``C2``, ``p_cr`` the
+flow constants of eq. (9), ``A1``, ``A2``, ``Ar`` the piston and rod areas, ``M`` the moving
+mass of eq. (1), ``has_tube``, the tube's bore area ``A_t``, wave speed ``c_w``,
+characteristic impedance ``Zc`` and segment delay ``tau``, the bridge's area ``A_b``."""
+
+
+def _parameters() -> list[tuple[str, str, str, type]]:
+    """``(const name, part, field, type)`` of every parameter of the system."""
+    out = []
+    for part, cls in COMPONENTS.items():
+        for f in dataclasses.fields(cls):
+            meta = f.metadata
+            kind: type = int if meta.get("integer") or meta.get("choices") else float
+            out.append((meta.get("const") or f.name, part, f.name, kind))
+    return out
+
+
+PARAMETERS = _parameters()
+
+
+def _fields() -> list[tuple[str, type]]:
+    names = [name for name, _, _, _ in PARAMETERS] + list(DERIVED)
+    clash = sorted({n for n in names if names.count(n) > 1})
+    if clash:
+        raise RuntimeError(f"constants named twice: {', '.join(clash)}; give the parameter a "
+                           "const name of its own (pneusim.params.param(const=...))")
+    return [(name, kind) for name, _, _, kind in PARAMETERS] + \
+        [(name, kind) for name, (kind, _) in DERIVED.items()]
+
+
+Constants = NamedTuple("Constants", _fields())  # type: ignore[misc]
+Constants.__doc__ = ("Every number the right-hand side needs, in SI units, built once from a "
+                     "System (see the module's text).")
+
+
+def _value(part_obj: Any, name: str, kind: type) -> Any:
+    value = getattr(part_obj, name)
+    meta = part_obj.__dataclass_fields__[name].metadata
+    if meta.get("choices"):
+        return meta["choices"].index(value)
+    return kind(value)
+
+
+def build_constants(system: System) -> Constants:
+    """The constants of a validated system."""
+    values = [_value(getattr(system, part), field, kind) for _, part, field, kind in PARAMETERS]
+    values += [kind(derive(system)) for kind, derive in DERIVED.values()]
+    return Constants(*values)

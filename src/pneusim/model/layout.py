@@ -1,0 +1,261 @@
+"""The layout of the assembled model: its state, discrete state, outputs and time series.
+
+Every index into the model's vectors is declared here, with the name and unit of what it
+holds, and only the model (this subpackage) reads the vectors by index; the engines, the
+analysis and the outputs use the names and the functions below.
+
+Continuous state ``y`` (:data:`STATES`, index constants ``I_*``). Rows 0-7 feed back
+(:data:`N_DYN`); rows 8-16 are integrals of flows (quadratures) that feed nothing back.
+Chamber masses and energies are states, so the air accounting balances by construction (to
+rounding) on any integrator; pressures and temperatures follow from them
+(:func:`pneusim.model.assembly.chamber_states`).
+
+Discrete state ``d`` (:data:`DISCRETE`, ``D_*``): the piston's and the spool's modes and
+breakaway directions (:mod:`pneusim.model.friction`), the valve command ``u`` and the
+bridge's last command.
+
+Outputs ``out`` of :func:`pneusim.model.assembly.evaluate` (:data:`OUTPUTS`, ``O_*``): the
+algebraic quantities a step of the integrator does not keep.
+
+The time series of a result (:data:`COLUMNS`) is built from recorded rows of all three by
+:func:`timeseries`, each column declared once with its unit, meaning and how it is read.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from . import tubes
+from ._jit import jitable
+
+STATES: tuple[tuple[str, str, str], ...] = (
+    ("x", "m", "piston position (0 mid-stroke, + extends)"),
+    ("v", "m/s", "piston velocity"),
+    ("x_s", "m", "spool position (+ connects supply to chamber 1)"),
+    ("v_s", "m/s", "spool velocity"),
+    ("m1", "kg", "air in chamber 1 (cap side)"),
+    ("U1", "J", "internal energy of chamber 1's air, m1 c_v T1"),
+    ("m2", "kg", "air in chamber 2 (rod side)"),
+    ("U2", "J", "internal energy of chamber 2's air, m2 c_v T2"),
+    ("m_sup1", "kg", "air from the supply through chamber 1's supply edge"),
+    ("m_ex1", "kg", "air to the exhaust through chamber 1's exhaust edge"),
+    ("m_sup2", "kg", "air from the supply through chamber 2's supply edge"),
+    ("m_ex2", "kg", "air to the exhaust through chamber 2's exhaust edge"),
+    ("m_in1", "kg", "air delivered into chamber 1 by its tube (or valve)"),
+    ("m_in2", "kg", "air delivered into chamber 2 by its tube (or valve)"),
+    ("m_br", "kg", "air moved from chamber 1 to chamber 2 by the bridge"),
+    ("Q1", "J", "heat from the wall into chamber 1's gas"),
+    ("Q2", "J", "heat from the wall into chamber 2's gas"),
+)
+"""The continuous state: (name, unit, meaning) of each row, in order."""
+STATE_NAMES = tuple(name for name, _, _ in STATES)
+NY = len(STATES)
+(I_X, I_V, I_XS, I_VS, I_M1, I_U1, I_M2, I_U2,
+ I_MSUP1, I_MEX1, I_MSUP2, I_MEX2, I_MIN1, I_MIN2, I_MBR, I_Q1, I_Q2) = range(NY)
+N_DYN = 8
+"""The states that feed back (rows 0-7); the quadratures (rows 8-16) enter no derivative."""
+
+DISCRETE: tuple[tuple[str, str], ...] = (
+    ("piston_mode", "piston friction mode (pneusim.model.friction: held, band, slip, locked)"),
+    ("piston_side", "piston breakaway direction, -1 or +1"),
+    ("spool_mode", "spool friction mode"),
+    ("spool_side", "spool breakaway direction"),
+    ("u", "5/3 valve command, [-1, 1]"),
+    ("bridge", "bridge command, 1 open, 0 closed"),
+    ("bridge_start", "bridge opening when last commanded, [0, 1]"),
+    ("bridge_time", "time of the last bridge command, s"),
+)
+"""The discrete state: (name, meaning) of each entry, in order."""
+ND = len(DISCRETE)
+D_PMODE, D_PS, D_SMODE, D_SS, D_U, D_BCMD, D_BSTART, D_TCMD = range(ND)
+
+OUTPUTS: tuple[tuple[str, str, str], ...] = (
+    ("p_v1", "Pa", "pressure at the valve end of tube 1"),
+    ("p_v2", "Pa", "pressure at the valve end of tube 2"),
+    ("mdot_sup1", "kg/s", "flow through chamber 1's supply edge"),
+    ("mdot_ex1", "kg/s", "flow through chamber 1's exhaust edge"),
+    ("mdot_sup2", "kg/s", "flow through chamber 2's supply edge"),
+    ("mdot_ex2", "kg/s", "flow through chamber 2's exhaust edge"),
+    ("mdot_in1", "kg/s", "flow delivered into chamber 1"),
+    ("mdot_in2", "kg/s", "flow delivered into chamber 2"),
+    ("mdot_br", "kg/s", "bridge flow, chamber 1 to chamber 2"),
+    ("b", "-", "bridge opening"),
+    ("F_f", "N", "piston friction force"),
+    ("F_net", "N", "every force on the piston but Coulomb friction"),
+    ("V1", "m^3", "chamber 1 volume"),
+    ("V2", "m^3", "chamber 2 volume"),
+    ("P1", "Pa", "chamber 1 pressure"),
+    ("T1", "K", "chamber 1 temperature"),
+    ("P2", "Pa", "chamber 2 pressure"),
+    ("T2", "K", "chamber 2 temperature"),
+)
+"""The algebraic outputs of one evaluation: (name, unit, meaning), in order."""
+NO = len(OUTPUTS)
+(O_PV1, O_PV2, O_QSUP1, O_QEX1, O_QSUP2, O_QEX2, O_QIN1, O_QIN2, O_QBR, O_B, O_FF,
+ O_FNET, O_V1, O_V2, O_P1, O_T1, O_P2, O_T2) = range(NO)
+
+SIGNALS = ("x", "v", "speed", "P1", "P2", "dP", "x_s")
+"""The signals a step's condition can read (see :mod:`pneusim.scenario`), in order."""
+SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNALS)}
+S_X, S_V, S_SPEED, S_P1, S_P2, S_DP, S_XS = range(len(SIGNALS))
+
+
+# --- what a state may not be ---------------------------------------------------------
+
+STATE_OK = 0
+STATE_NONFINITE = 1
+STATE_NO_AIR = 2
+STATE_NO_ENERGY = 3
+STATE_PROBLEMS = {
+    STATE_NONFINITE: "the state is not finite",
+    STATE_NO_AIR: "a chamber pressure fell to zero or below",
+    STATE_NO_ENERGY: "a chamber temperature fell to zero or below",
+}
+"""Why a state cannot go on, by the code :func:`state_problem` returns."""
+
+
+@jitable
+def state_problem(y: np.ndarray) -> int:
+    """``STATE_OK``, or why ``y`` cannot be a state: not finite, no air, no energy left."""
+    for i in range(y.size):
+        if not math.isfinite(y[i]):
+            return STATE_NONFINITE
+    if y[I_M1] <= 0.0 or y[I_M2] <= 0.0:
+        return STATE_NO_AIR
+    if y[I_U1] <= 0.0 or y[I_U2] <= 0.0:
+        return STATE_NO_ENERGY
+    return STATE_OK
+
+
+def state_scales(k: Any) -> np.ndarray:
+    """Typical magnitude of each state, for the absolute tolerance ``atol = rtol * scale``."""
+    m_ref = k.Ps * (k.V01 + k.V02 + k.A1 * k.L) / (k.R * k.T_w)
+    s = np.empty(NY)
+    s[I_X] = k.L
+    s[I_V] = 0.1
+    s[I_XS] = k.x_s_max
+    s[I_VS] = 0.1
+    s[I_M1] = s[I_M2] = m_ref
+    s[I_U1] = s[I_U2] = m_ref * k.R / (k.kappa - 1.0) * k.T_w
+    s[I_MSUP1:I_Q1] = m_ref
+    s[I_Q1:] = m_ref * k.R * k.T_w
+    return s
+
+
+@jitable
+def keep_resting_positions(out: np.ndarray, y0: np.ndarray, f0: np.ndarray,
+                           f1: np.ndarray) -> None:
+    """In an interpolant ``out`` between two states: a body at rest at both ends stays put."""
+    if f0[I_X] == 0.0 and f1[I_X] == 0.0:
+        out[I_X] = y0[I_X]
+    if f0[I_XS] == 0.0 and f1[I_XS] == 0.0:
+        out[I_XS] = y0[I_XS]
+
+
+# --- figures read from a state -------------------------------------------------------
+
+def position(y: np.ndarray) -> float:
+    """Piston position ``x`` in state ``y``, m."""
+    return float(y[I_X])
+
+
+def supply_air(y: np.ndarray) -> float:
+    """Cumulative supply air in state ``y`` (both supply edges, net), kg."""
+    return float(y[I_MSUP1] + y[I_MSUP2])
+
+
+def exhaust_air(y: np.ndarray) -> float:
+    """Cumulative exhaust air in state ``y`` (both exhaust edges, net), kg."""
+    return float(y[I_MEX1] + y[I_MEX2])
+
+
+def bridge_air(y: np.ndarray) -> float:
+    """Cumulative air moved from chamber 1 to chamber 2 by the bridge in state ``y``, kg."""
+    return float(y[I_MBR])
+
+
+# --- the time series -----------------------------------------------------------------
+
+class Rows(NamedTuple):
+    """Recorded rows of a run: times, states, outputs, discrete states, step indices."""
+
+    t: np.ndarray
+    y: np.ndarray
+    out: np.ndarray
+    d: np.ndarray
+    step: np.ndarray
+    k: Any
+    """The run's constants (:class:`pneusim.model.constants.Constants`)."""
+
+
+def _tube_air(r: Rows, tube: int) -> np.ndarray:
+    """Air held in tube 1 or 2: its content at rest at the start plus what entered since."""
+    k = r.k
+    P0 = r.out[0, O_P1 if tube == 1 else O_P2]
+    at_rest = tubes.line_content(P0, k.A_t, k.L_t, k.c_w) if k.has_tube else 0.0
+    sup, ex, inn = ((I_MSUP1, I_MEX1, I_MIN1) if tube == 1 else (I_MSUP2, I_MEX2, I_MIN2))
+    return at_rest + (r.y[:, sup] - r.y[:, ex]) - r.y[:, inn]
+
+
+Column = tuple[str, str, Callable[[Rows], np.ndarray]]
+
+COLUMNS_READ: dict[str, Column] = {
+    "t": ("s", "time", lambda r: r.t),
+    "x": ("m", "piston position, 0 at mid-stroke, positive extending", lambda r: r.y[:, I_X]),
+    "v": ("m/s", "piston velocity", lambda r: r.y[:, I_V]),
+    "x_s": ("m", "spool position, positive connects supply to chamber 1",
+            lambda r: r.y[:, I_XS]),
+    "v_s": ("m/s", "spool velocity", lambda r: r.y[:, I_VS]),
+    "P1": ("Pa", "chamber 1 (cap side) pressure, absolute", lambda r: r.out[:, O_P1]),
+    "P2": ("Pa", "chamber 2 (rod side) pressure, absolute", lambda r: r.out[:, O_P2]),
+    "T1": ("K", "chamber 1 gas temperature", lambda r: r.out[:, O_T1]),
+    "T2": ("K", "chamber 2 gas temperature", lambda r: r.out[:, O_T2]),
+    "m1": ("kg", "air in chamber 1 (P1 V1 / (R T1))", lambda r: r.y[:, I_M1]),
+    "m2": ("kg", "air in chamber 2 (P2 V2 / (R T2))", lambda r: r.y[:, I_M2]),
+    "V1": ("m^3", "chamber 1 volume", lambda r: r.out[:, O_V1]),
+    "V2": ("m^3", "chamber 2 volume", lambda r: r.out[:, O_V2]),
+    "p_v1": ("Pa", "pressure at the valve end of tube 1", lambda r: r.out[:, O_PV1]),
+    "p_v2": ("Pa", "pressure at the valve end of tube 2", lambda r: r.out[:, O_PV2]),
+    "u": ("-", "5/3 valve command, [-1, 1]", lambda r: r.d[:, D_U]),
+    "bridge": ("-", "bridge command, 1 open, 0 closed", lambda r: r.d[:, D_BCMD]),
+    "b": ("-", "bridge opening, [0, 1]", lambda r: r.out[:, O_B]),
+    "mdot_sup1": ("kg/s", "flow from the supply through chamber 1's supply edge",
+                  lambda r: r.out[:, O_QSUP1]),
+    "mdot_ex1": ("kg/s", "flow to the exhaust through chamber 1's exhaust edge",
+                 lambda r: r.out[:, O_QEX1]),
+    "mdot_sup2": ("kg/s", "flow from the supply through chamber 2's supply edge",
+                  lambda r: r.out[:, O_QSUP2]),
+    "mdot_ex2": ("kg/s", "flow to the exhaust through chamber 2's exhaust edge",
+                 lambda r: r.out[:, O_QEX2]),
+    "mdot_in1": ("kg/s", "flow delivered into chamber 1 by tube 1 (or the valve)",
+                 lambda r: r.out[:, O_QIN1]),
+    "mdot_in2": ("kg/s", "flow delivered into chamber 2 by tube 2 (or the valve)",
+                 lambda r: r.out[:, O_QIN2]),
+    "mdot_br": ("kg/s", "flow through the bridge, chamber 1 to chamber 2",
+                lambda r: r.out[:, O_QBR]),
+    "m_sup": ("kg", "cumulative supply air (both supply edges, net)",
+              lambda r: r.y[:, I_MSUP1] + r.y[:, I_MSUP2]),
+    "m_ex": ("kg", "cumulative exhaust air (both exhaust edges, net)",
+             lambda r: r.y[:, I_MEX1] + r.y[:, I_MEX2]),
+    "m_br": ("kg", "cumulative air moved from chamber 1 to chamber 2 by the bridge",
+             lambda r: r.y[:, I_MBR]),
+    "m_t1": ("kg", "air held in tube 1", lambda r: _tube_air(r, 1)),
+    "m_t2": ("kg", "air held in tube 2", lambda r: _tube_air(r, 2)),
+    "F_f": ("N", "piston friction force (Coulomb and stiction; opposes positive motion)",
+            lambda r: r.out[:, O_FF]),
+    "step": ("-", "index of the scenario step", lambda r: r.step.astype(int)),
+}
+"""The time-series columns: name -> (unit, meaning, how it is read from the rows)."""
+
+COLUMNS: dict[str, tuple[str, str]] = {n: (u, m) for n, (u, m, _) in COLUMNS_READ.items()}
+"""Columns of :attr:`pneusim.Result.timeseries`: name -> (unit, meaning)."""
+
+
+def timeseries(rows: Rows) -> pd.DataFrame:
+    """The time series of a run (:data:`COLUMNS`) from its recorded rows."""
+    return pd.DataFrame({name: read(rows) for name, (_, _, read) in COLUMNS_READ.items()})
