@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model.layout import N_DYN, STATE_NAMES
+from .model.layout import describe_state
 
 
 class ParameterError(ValueError):
@@ -46,6 +46,5 @@ class SimulationError(RuntimeError):
         self.reason = reason
         text = f"simulation failed at t = {t:.6g} s: {reason}"
         if y is not None:
-            names = STATE_NAMES[:N_DYN]
-            text += "; state " + ", ".join(f"{n}={y[i]:.6g}" for i, n in enumerate(names))
+            text += "; state " + describe_state(y)
         super().__init__(text)

@@ -159,6 +159,11 @@ def keep_resting_positions(out: np.ndarray, y0: np.ndarray, f0: np.ndarray,
 
 # --- figures read from a state -------------------------------------------------------
 
+def describe_state(y: np.ndarray) -> str:
+    """The states that feed back, as ``name=value`` text for a message."""
+    return ", ".join(f"{name}={y[i]:.6g}" for i, name in enumerate(STATE_NAMES[:N_DYN]))
+
+
 def position(y: np.ndarray) -> float:
     """Piston position ``x`` in state ``y``, m."""
     return float(y[I_X])
