@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import pneusim
+from pneusim.model import layout
 from pneusim.scenario import STROKE_END, Initial, Scenario, Step
 
 PS = 7.0e5
@@ -71,3 +72,45 @@ def test_an_hour_of_cycles_runs_with_bounded_memory():
     # each cycle takes the same air once the thermal start-up has passed
     per_cycle = np.diff([s.y_end[8] + s.y_end[10] for s in r.steps[3::4]])
     assert np.ptp(per_cycle[10:]) < 1e-3 * per_cycle[10:].mean()
+
+
+CATALOGUE = {"cylinder.D": 0.063, "cylinder.d": 0.02, "cylinder.L": 0.05,
+             "valve.n_h": 24, "chamber.model": "isothermal", "tube.L_t": 0.0}
+
+
+@pytest.mark.parametrize("V0", [1e-8, 1e-6])
+@pytest.mark.parametrize("engine", ["compiled", "scipy"])
+def test_a_near_zero_dead_volume_runs_in_seconds_and_matches_the_closed_form(engine, V0):
+    # A 63/20 x 50 mm cylinder behind a large valve, dead volumes down to 1e-8 m^3: the
+    # venting chamber holds 1e-8 kg, its pressure moves 8e12 Pa per kg. Once ground for
+    # minutes (Newton failing step after step: the Jacobian's difference on the chamber's
+    # air straddled the orifice's linear region); now two cycles take well under a second.
+    import time
+
+    system = pneusim.System().with_overrides({**CATALOGUE, "cylinder.V01": V0,
+                                              "cylinder.V02": V0})
+    cycle = pneusim.reference_task(False, dwell=3.0).steps
+    t0 = time.perf_counter()
+    r = pneusim.simulate(system, Scenario("two", cycle + cycle),
+                         pneusim.SolverOptions(engine=engine, dt_out=0.01))
+    assert time.perf_counter() - t0 < 60.0
+    assert r.summary["completed"]
+    # Isothermal, dwells long enough to equalise: each cycle fills chamber 1 from ambient
+    # to supply at full extension, then chamber 2 likewise at full retraction.
+    c, Pa, RT = system.cylinder, system.ambient.Pa, system.gas.R * system.chamber.T_w
+    closed = (PS * (c.V01 + c.A1 * c.L) - Pa * c.V01 + PS * (c.V02 + c.A2 * c.L)
+              - Pa * c.V02) / RT
+    second = layout.supply_air(r.steps[7].y_end) - layout.supply_air(r.steps[3].y_end)
+    assert second == pytest.approx(closed, rel=1e-5)
+    assert balance(r) < 1e-9
+
+
+def test_the_default_engine_runs_the_reference_task_with_near_zero_dead_volumes():
+    # Once failed at 0.142 s ("a chamber pressure fell to zero or below") where scipy ran.
+    over = {"cylinder.V01": 1e-8, "cylinder.V02": 1e-8}
+    fast = pneusim.simulate(pneusim.System().with_overrides(over)).summary
+    ref = pneusim.simulate(pneusim.System().with_overrides(over),
+                           options=pneusim.SolverOptions(engine="scipy")).summary
+    assert fast["completed"] and ref["completed"]
+    for key in ("extension_time_s", "retraction_time_s", "supply_air_kg"):
+        assert fast[key] == pytest.approx(ref[key], rel=2e-3), key

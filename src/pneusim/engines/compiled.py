@@ -54,6 +54,7 @@ class Tolerances(NamedTuple):
     rtol: float
     atol: np.ndarray
     scale: np.ndarray
+    """Typical size of each state for the Jacobian's differences."""
     max_step: float
     dt_out: float
     max_steps: int
@@ -407,7 +408,7 @@ class CompiledRun:
         self.k = setup.k
         self.record = record
         self.options = setup.options
-        self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.scale,
+        self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.fd_scale,
                               float(setup.max_step), float(setup.options.dt_out),
                               int(setup.options.max_steps))
         self._start()

@@ -102,7 +102,7 @@ class ScipyRun:
         f0 = self.rhs(t, y)
         yp = np.array(y, dtype=float)
         for j in range(N_DYN):
-            h = rules.fd_step(yp[j], self.setup.scale[j])
+            h = rules.fd_step(yp[j], self.setup.fd_scale[j])
             keep = yp[j]
             yp[j] = keep + h
             J[:, j] = (self.rhs(t, yp) - f0) / h

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..model import assembly
 from ..model.constants import Constants, build_constants
-from ..model.layout import state_scales
+from ..model.layout import difference_scales, state_scales
 from ..params import System
 from ..scenario import Scenario
 from .options import SolverOptions
@@ -41,6 +41,8 @@ class RunSetup:
     """The first step to try, s."""
     scale: np.ndarray
     """Typical magnitude of each state."""
+    fd_scale: np.ndarray
+    """Typical size of each state for the Jacobian's differences (per chamber)."""
     atol: np.ndarray
     """Absolute tolerance of each state, ``rtol * scale``."""
 
@@ -58,4 +60,5 @@ def set_up(system: System, scenario: Scenario, options: SolverOptions) -> RunSet
     max_step = min(options.max_step, k.tau) if k.has_tube else options.max_step
     scale = state_scales(k)
     return RunSetup(system, scenario, options, k, y0, d0, w0, max_step,
-                    min(FIRST_STEP, max_step), scale, options.rtol * scale)
+                    min(FIRST_STEP, max_step), scale, difference_scales(k),
+                    options.rtol * scale)

@@ -147,6 +147,24 @@ def state_scales(k: Any) -> np.ndarray:
     return s
 
 
+def difference_scales(k: Any) -> np.ndarray:
+    """Typical size of each state for the Jacobian's forward differences.
+
+    As :func:`state_scales`, but a chamber's air and energy are measured against what its
+    own dead volume holds at ambient pressure, not against the whole cylinder's: a chamber
+    of a few mm^3 that holds 1e-8 kg would otherwise be perturbed by a sizeable fraction of
+    its content, its pressure by more than the width of the orifice's linear region, and
+    the difference would straddle the kink there (Newton then fails step after step).
+    """
+    s = state_scales(k)
+    c_v = k.R / (k.kappa - 1.0)
+    for i_m, i_u, V0 in ((I_M1, I_U1, k.V01), (I_M2, I_U2, k.V02)):
+        m0 = k.Pa * V0 / (k.R * k.T_w)
+        s[i_m] = min(s[i_m], m0)
+        s[i_u] = min(s[i_u], m0 * c_v * k.T_w)
+    return s
+
+
 @jitable
 def keep_resting_positions(out: np.ndarray, y0: np.ndarray, f0: np.ndarray,
                            f1: np.ndarray) -> None:
