@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import os
+import threading
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -118,6 +119,7 @@ def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
     rows = _rows(variants)
     _check_columns(rows)
     systems = _systems(rows, system)
+    cancel = threading.Event()
 
     def one(i: int) -> tuple[dict[str, Any], pd.DataFrame | None]:
         sys_i = systems[i]
@@ -128,24 +130,35 @@ def run_batch(variants: pd.DataFrame | Iterable[Mapping[str, Any]],
             if series:
                 res = simulate(sys_i, task, options)
                 return {"status": "ok", **res.summary}, res.timeseries
-            run = integrate(sys_i, task, options, record=False)
+            run = integrate(sys_i, task, options, record=False, cancel=cancel)
             summary = summarise(sys_i, task, run.steps, run.y0, run.y)
             return {"status": "ok", **summary, "n_steps": run.n_steps}, None
         except Exception as exc:  # every variant's failure is its own row
             return {"status": _failure(exc)}, None
 
-    results = _parallel(one, len(systems), workers)
+    results = _parallel(one, len(systems), workers, cancel)
     table = pd.DataFrame([{**rows[i], **results[i][0]} for i in range(len(rows))])
     return BatchResult(table, [r[1] for r in results] if series else None)
 
 
-def _parallel(one: Callable[[int], Any], n: int, workers: int | None) -> list[Any]:
-    """``[one(i) for i in range(n)]`` in threads (the first alone: it loads the engine)."""
+def _parallel(one: Callable[[int], Any], n: int, workers: int | None,
+              cancel: threading.Event) -> list[Any]:
+    """``[one(i) for i in range(n)]`` in threads (the first alone: it loads the engine).
+
+    An interrupt (Ctrl-C) sets ``cancel``, which ends the running variants within a few
+    thousand steps; the variants not started are dropped, and the interrupt goes on.
+    """
     if n == 0:
         return []
     first = one(0)  # compile or load the engine once, before the threads start
-    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    try:
         return [first, *pool.map(one, range(1, n))]
+    except BaseException:
+        cancel.set()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_scenarios(scenarios: Sequence[TaskSource], system: System | None = None,
@@ -160,14 +173,15 @@ def run_scenarios(scenarios: Sequence[TaskSource], system: System | None = None,
     system = System() if system is None else system
     options = SolverOptions() if options is None else options
     options = replace(options, engine="compiled")
+    cancel = threading.Event()
 
     def one(i: int) -> dict[str, Any]:
         try:
             task = own_scenario(scenarios[i])
-            run = integrate(system, task, options, record=False)
+            run = integrate(system, task, options, record=False, cancel=cancel)
         except Exception as exc:  # every scenario's failure is its own row
             return {"status": _failure(exc)}
         summary = summarise(system, task, run.steps, run.y0, run.y)
         return {"status": "ok", **summary, "n_steps": run.n_steps}
 
-    return pd.DataFrame(_parallel(one, len(scenarios), workers))
+    return pd.DataFrame(_parallel(one, len(scenarios), workers, cancel))

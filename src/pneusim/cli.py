@@ -17,7 +17,8 @@ Parameters are applied in layers: those a scenario file carries, then ``--params
 ``--set``; each layer is checked on the system the earlier ones made.
 
 Exit codes: 0 success; 1 the results could not be written; 2 bad input (a file, a value,
-a scenario, a usage error) or a simulation that failed; 130 interrupted. An error is one
+a scenario, a usage error) or a simulation that failed; 130 interrupted (Ctrl-C); 143
+terminated (SIGTERM). An error is one
 line on stderr, ``pneusim: error: ...``. Input is checked and the simulation run before
 anything is written, and writing is atomic, so a failed or interrupted command leaves no
 output files behind.
@@ -28,7 +29,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -448,8 +451,23 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _raise_terminated(signum: int, frame: object) -> None:
+    """SIGTERM as an exception, so that writes are undone and exit code 143 given."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main else None
+    try:
+        return _main(argv)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = make_parser()
     try:
         args = parser.parse_args(argv)
@@ -463,6 +481,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except SystemExit as exc:  # SIGTERM, raised as an exception so that nothing is half-left
+        if exc.code == 128 + signal.SIGTERM:
+            print(f"{PROG}: terminated", file=sys.stderr)
+            return 128 + signal.SIGTERM
+        raise
     except BrokenPipeError:  # output piped into a reader that quit, e.g. ``| head``
         with contextlib.suppress(OSError, ValueError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

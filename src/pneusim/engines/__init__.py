@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import threading
 from typing import TYPE_CHECKING
 
 from .options import SolverOptions
@@ -29,18 +30,20 @@ if TYPE_CHECKING:
 
 
 def integrate(system: System, scenario: Scenario, options: SolverOptions, *,
-              record: bool = True) -> CompiledRun | ScipyRun:
+              record: bool = True, cancel: threading.Event | None = None
+              ) -> CompiledRun | ScipyRun:
     """Run ``scenario`` on ``system`` with the engine ``options.engine``; the finished run.
 
     ``record=False`` keeps no time series (the compiled engine only; the scipy engine
-    always records). Raises :class:`~pneusim.errors.SimulationError` when the integration
-    cannot go on.
+    always records). ``cancel``, when set by another thread, ends a compiled run with
+    :class:`KeyboardInterrupt` within a few thousand steps. Raises
+    :class:`~pneusim.errors.SimulationError` when the integration cannot go on.
     """
     setup = set_up(system, scenario, options)
     if options.engine == "compiled":
         from .compiled import CompiledRun
 
-        return CompiledRun(setup, record=record).run()
+        return CompiledRun(setup, record=record, cancel=cancel).run()
     from .scipy_engine import ScipyRun
 
     return ScipyRun(setup).run()

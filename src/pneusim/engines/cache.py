@@ -234,16 +234,17 @@ _COMPILE_SAID = False
 _READY: set[int] = set()
 
 
-def ready(dispatcher: Any) -> None:
+def ready(dispatcher: Any) -> bool:
     """Before a call of an entry point: say on stderr, once, that it compiles, if it will.
 
-    The first call in a process also passes on the note of :func:`choose_dir` (a cache
-    folder that could not be written), and clears a cache whose index is damaged. A
+    Returns whether this call will compile (the caller may leave that time out of a
+    budget). The first call in a process also passes on the note of :func:`choose_dir` (a
+    cache folder that could not be written), and clears a cache whose index is damaged. A
     function already compiled or loaded in this process costs one set lookup.
     """
     global _NOTED, _COMPILE_SAID
     if id(dispatcher) in _READY:
-        return
+        return False
     _READY.add(id(dispatcher))
     if not _NOTED:
         _NOTED = True
@@ -252,7 +253,10 @@ def ready(dispatcher: Any) -> None:
     if _index_damaged(dispatcher):
         _report_damage(dispatcher.py_func.__qualname__ + "'s index cannot be read")
         _COMPILE_SAID = True
-    elif not _COMPILE_SAID and will_compile(dispatcher):
+        return True
+    compiles = will_compile(dispatcher)
+    if compiles and not _COMPILE_SAID:
         _COMPILE_SAID = True
         print("pneusim: compiling the simulation engine (once; later runs load it from the "
               "cache) ...", file=sys.stderr, flush=True)
+    return compiles

@@ -22,8 +22,12 @@ time and the state, raised by :class:`CompiledRun` as :class:`~pneusim.errors.Si
 
 from __future__ import annotations
 
+import contextlib
 import math
-from typing import NamedTuple
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -34,6 +38,7 @@ from . import rules, tr_bdf2
 from .buffers import record, record_span, store_waves
 from .cache import compiled, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
+from .interrupts import CHUNK, Guard
 from .setup import RunSetup
 from .tr_bdf2 import A_Z, B_Y, C_ERR, DG, GAMMA
 
@@ -42,10 +47,13 @@ N_EV = 2 * friction.N_EVENTS + 1
 OK = STATE_OK
 
 # Slots of the float and integer run-state vectors kept between calls of integrate_span.
-S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL = range(5)
-N_S = 5
-J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ = range(9)
-N_J = 9
+S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX = range(7)
+N_S = 7
+(J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
+ J_RESUME) = range(11)
+N_J = 11
+PAUSED = -1
+"""Status of a call that stopped at its step budget, to be called again (not a failure)."""
 
 
 class Tolerances(NamedTuple):
@@ -145,7 +153,7 @@ def send_waves(t, y, k, d, ht, hw, hn, tau_keep, dy, out, waves):
 
 @compiled(entry=True, nogil=True)
 def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows, rec,
-                   y_fail):
+                   carry, pause_at, y_fail):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
 
     The condition ``cond = (signal, sign, threshold, level)`` is ``sign (s - threshold) >=
@@ -155,6 +163,11 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
     ``sv`` (time, step size, ...) and ``iv`` (history and record counts, step and event
     counts) are updated in place, so a run is any sequence of calls: one per scenario step,
     or one per controller sample.
+
+    ``carry = (f0, J, Minv, C, g_old)`` keeps the integrator's own state (the slope, the
+    Jacobian, the Newton matrix, the event values) so that a call that stops at its step
+    budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
+    results do not depend on where the calls were cut.
 
     Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
     arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
@@ -174,14 +187,11 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
     same_time = iv[J_SAME]
     rtol, atol, scale, max_step, dt_out, max_steps = tol
     sig, sign, thr, level = cond
-    f0 = np.empty(NY)
+    f0, J, Minv, C, g_old = carry
     f1 = np.empty(NY)
     fz = np.empty(NY)
     dy = np.empty(NY)
     out = np.empty(NO)
-    J = np.zeros((NY, NY))
-    Minv = np.empty((N_DYN, N_DYN))
-    C = np.empty((NY - N_DYN, N_DYN))
     z = np.empty(NY)
     b = np.empty(NY)
     y1 = np.empty(NY)
@@ -192,27 +202,38 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
     wt = np.empty(NY)
     yp = np.empty(NY)
     ye = np.empty(NY)
-    g_old = np.empty(N_EV)
     g_new = np.empty(N_EV)
     g_tmp = np.empty(N_EV)
     waves = np.empty(hw.shape[1])
     status = OK
     hit = False
+    resume = iv[J_RESUME] == 1
+    iv[J_RESUME] = 0
+    fresh = iv[J_FRESH] == 1
+    h_matrix = sv[S_HMATRIX]
+    t_bound = sv[S_TBOUND]
     while t < t_end and not hit and status == OK:
-        t_bound = rules.span_bound(t, t_end, d, k)
-        if rules.negligible(t, t_bound):
-            t = t_bound
-            continue
-        # --- (re)start: slope, Jacobian and event values at the present point ---
-        assembly.evaluate(t, y, k, d, ht, hw, hn, f0, out)
-        tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
-        n_fev += 1 + N_DYN
-        n_jev += 1
-        fresh = True
-        h_matrix = -1.0
-        events(y, k, d, sig, sign, thr, g_old)
+        if resume:  # go on where the last call paused, with the integrator's state kept
+            resume = False
+        else:
+            t_bound = rules.span_bound(t, t_end, d, k)
+            if rules.negligible(t, t_bound):
+                t = t_bound
+                continue
+            # --- (re)start: slope, Jacobian and event values at the present point ---
+            assembly.evaluate(t, y, k, d, ht, hw, hn, f0, out)
+            tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+            n_fev += 1 + N_DYN
+            n_jev += 1
+            fresh = True
+            h_matrix = -1.0
+            events(y, k, d, sig, sign, thr, g_old)
         switched = False
         while not switched:
+            if n_steps >= pause_at:  # the step budget of this call is spent: pause here
+                status = PAUSED
+                iv[J_RESUME] = 1
+                break
             # --- step size: at most max_step, stretched or cut to land on the bound ---
             h = min(h, max_step)
             if t + h >= t_bound or (t_bound - (t + h) < 1e-3 * h and t_bound - t <= max_step):
@@ -370,6 +391,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
     sv[S_T] = t
     sv[S_H] = h
     sv[S_TLAST] = t_last_event
+    sv[S_TBOUND] = t_bound
+    sv[S_HMATRIX] = h_matrix
+    iv[J_FRESH] = 1 if fresh else 0
     iv[J_HN] = hn
     iv[J_NREC] = nrec
     iv[J_NOUT] = n_out
@@ -402,8 +426,10 @@ def record_point(k, y, d, sv, iv, ht, hw, step, rec):
 class CompiledRun:
     """A run on the compiled engine, shaped like the scipy engine's for the analysis."""
 
-    def __init__(self, setup: RunSetup, record: bool = True) -> None:
+    def __init__(self, setup: RunSetup, record: bool = True,
+                 cancel: threading.Event | None = None) -> None:
         self.setup = setup
+        self.cancel = cancel
         self.system = setup.system
         self.k = setup.k
         self.record = record
@@ -411,11 +437,18 @@ class CompiledRun:
         self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.fd_scale,
                               float(setup.max_step), float(setup.options.dt_out),
                               int(setup.options.max_steps))
+        self.guard = Guard()
         self._start()
 
     def run(self) -> CompiledRun:
-        """Drive the scenario's steps to the end; returns the finished run."""
-        recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
+        """Drive the scenario's steps to the end; returns the finished run.
+
+        SIGINT and SIGTERM are acted on between chunks of integration, never inside the
+        compiled code (:mod:`~pneusim.engines.interrupts`); the run ends with a
+        :class:`SimulationError` that says why when ``solver.max_seconds`` is spent.
+        """
+        with Guard(self.options.max_seconds, self.cancel) as self.guard:
+            recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
         nrec = int(self.iv[J_NREC])
         self.rows_t, self.rows_y, self.rows_o, self.rows_d, self.rows_step = (
             a[:nrec] for a in self.rec)
@@ -449,6 +482,8 @@ class CompiledRun:
         self.rec = (np.empty(cap), np.empty((cap, NY)), np.empty((cap, NO)),
                     np.empty((cap, ND)), np.empty(cap, dtype=np.int64))
         self.y_fail = np.zeros(NY)
+        self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
+                      np.empty((NY - N_DYN, N_DYN)), np.empty(N_EV))
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list[Sample] = []
@@ -458,30 +493,54 @@ class CompiledRun:
         """The present time, s."""
         return float(self.sv[S_T])
 
+    @contextlib.contextmanager
+    def _compile_excused(self, dispatcher: Any) -> Iterator[None]:
+        """Around a call of a compiled entry point: its compile, if any, costs no budget."""
+        if not ready(dispatcher):
+            yield
+            return
+        t0 = time.monotonic()
+        try:
+            yield
+        finally:
+            self.guard.excuse(time.monotonic() - t0)
+
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
-        ready(set_commands)
-        set_commands(self.sv[S_T], self.y, self.d, self.k, u, bridge)
+        with self._compile_excused(set_commands):
+            set_commands(self.sv[S_T], self.y, self.d, self.k, u, bridge)
 
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
-            ready(record_point)
-            self.rec = record_point(self.k, self.y, self.d, self.sv, self.iv, self.ht,
-                                    self.hw, self.step_index, self.rec)
+            with self._compile_excused(record_point):
+                self.rec = record_point(self.k, self.y, self.d, self.sv, self.iv, self.ht,
+                                        self.hw, self.step_index, self.rec)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
                 level: bool = False) -> bool:
         """Integrate to ``t_end`` or the condition; whether the condition ended it."""
         sig, sign, thr = (-1, 0.0, 0.0) if cond is None else cond
-        ready(integrate_span)
-        try:
-            status, hit, self.ht, self.hw, self.rec = integrate_span(
-                self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
-                (int(sig), float(sign), float(thr), bool(level)), float(t_end),
-                self.step_index, self.tol, self.record, self.rec, self.y_fail)
-        except RuntimeError as exc:  # raised inside the compiled code (no time known there)
-            raise SimulationError(str(exc), self.t, self.y) from exc
+        condition = (int(sig), float(sign), float(thr), bool(level))
+        while True:
+            mark = (self.t, int(self.iv[J_NSTEPS]), int(self.iv[J_NREJ]),
+                    int(self.iv[J_NEVENTS]))
+            try:
+                with self._compile_excused(integrate_span):
+                    status, hit, self.ht, self.hw, self.rec = integrate_span(
+                        self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw, condition,
+                        float(t_end), self.step_index, self.tol, self.record, self.rec,
+                        self.carry, mark[1] + CHUNK, self.y_fail)
+            except RuntimeError as exc:  # raised inside the compiled code (no time there)
+                raise SimulationError(str(exc), self.t, self.y) from exc
+            self.guard.check()
+            if self.guard.out_of_time():
+                raise SimulationError(rules.out_of_time(
+                    self.options.max_seconds, int(self.iv[J_NSTEPS]) - mark[1],
+                    self.t - mark[0], int(self.iv[J_NREJ]) - mark[2],
+                    int(self.iv[J_NEVENTS]) - mark[3]), self.t, self.y.copy())
+            if status != PAUSED:
+                break
         if status != OK:
             reason = rules.REASONS[int(status)]
             if status == rules.E_MAXSTEPS:

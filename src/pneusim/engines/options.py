@@ -33,3 +33,5 @@ class SolverOptions(Component):
                            ge=1, integer=True)
     max_rows: int = param(500_000, "-", "most rows of time series a run may keep (a longer "
                           "run needs a larger dt_out)", ge=1, integer=True)
+    max_seconds: float = param(600.0, "s", "most wall-clock time a run may take; a run that "
+                               "needs more ends with a diagnosis", gt=0, le=1e6)

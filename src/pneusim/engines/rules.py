@@ -99,3 +99,29 @@ def same_time_events(te: float, t_last: float, count: int) -> int:
 def fd_step(yj: float, scale_j: float) -> float:
     """The forward-difference step for a Jacobian column of a state of value ``yj``."""
     return 1.5e-8 * max(abs(yj), scale_j)
+
+
+def out_of_time(max_seconds: float, steps: int, dt: float, rejected: int | None,
+                events: int) -> str:
+    """Why a run spent its wall-clock budget, from what its last stretch of steps did.
+
+    ``steps``, ``rejected`` (None where the engine does not count them) and ``events``
+    were accepted, rejected and switched in the last ``dt`` seconds of simulated time.
+    """
+    text = f"the wall-clock budget of {max_seconds:g} s (solver.max_seconds) ran out"
+    if steps <= 0:
+        return text + "; no step was accepted in the last stretch: the integrator is stuck"
+    h = dt / steps
+    text += f"; the last {steps} steps averaged {h:.3g} s"
+    if rejected is not None:
+        text += f", {100.0 * rejected / (steps + rejected):.0f} % of the attempts rejected"
+        if rejected > steps:
+            return text + (": Newton keeps failing, a very stiff state (a tiny dead volume "
+                           "or tube behind a large valve) or a kink it keeps stepping into")
+    if events > 0.2 * steps:
+        return text + (f", {events} switches: a stop or stick-slip mode switching almost "
+                       "every step")
+    if h < 1e-6:
+        return text + ": the steps are tiny, a very stiff or very fast state"
+    return text + (": the run is long for its budget (raise solver.max_seconds, or loosen "
+                   "solver.rtol)")

@@ -24,6 +24,8 @@ naming the time and the state.
 
 from __future__ import annotations
 
+import math
+import time
 from typing import Any
 
 import numpy as np
@@ -62,6 +64,8 @@ class ScipyRun:
         self.wave_step = self.max_step
         self.t_last_event = -1.0
         self.same_time = 0
+        self.deadline = math.inf
+        self._mark = (0.0, 0, 0)
         self._dy = np.zeros(NY)
         self._no_t = np.zeros(1)
         self._no_w = np.zeros((1, 1))
@@ -80,7 +84,12 @@ class ScipyRun:
         self.level = False
 
     def run(self) -> ScipyRun:
-        """Drive the scenario's steps to the end; returns the finished run."""
+        """Drive the scenario's steps to the end; returns the finished run.
+
+        A run that needs more than ``solver.max_seconds`` of wall-clock time ends with a
+        :class:`SimulationError` that says so.
+        """
+        self.deadline = time.monotonic() + self.opt.max_seconds
         drive(self, self.system, self.setup.scenario)
         return self
 
@@ -234,7 +243,18 @@ class ScipyRun:
         if solver.step_size is not None and solver.step_size > 0:
             self.h_last = solver.step_size
         self.check(solver.t, solver.y)
+        if self.n_steps % 100 == 0:
+            self._check_time(solver.t, solver.y)
         return solver.t, solver.y
+
+    def _check_time(self, t: float, y: np.ndarray) -> None:
+        """End the run, saying why, when its wall-clock budget is spent."""
+        if time.monotonic() > self.deadline:
+            t0, n0, e0 = self._mark
+            raise SimulationError(rules.out_of_time(self.opt.max_seconds, self.n_steps - n0,
+                                                    t - t0, None, self.n_events - e0), t, y)
+        if self.n_steps % 1000 == 0:
+            self._mark = (t, self.n_steps, self.n_events)
 
     def _waves_allow(self, t_old: float, t_new: float, y_new: np.ndarray,
                      solver: Any) -> bool:
