@@ -423,5 +423,5 @@ def test_optimise_refuses_bad_limits(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert "limit" in capsys.readouterr().err
     assert main(["optimise", "--limit", "1.4", "--grid", "1",
                  "--out", str(tmp_path / "o")]) == 2
-    assert "n_grid" in capsys.readouterr().err
+    assert "--grid 1" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()

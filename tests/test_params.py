@@ -98,10 +98,10 @@ def _refused(cls, **kw):
     [
         (Cylinder, "D", -0.032, "> 0"),  # negative lengths
         (Cylinder, "L", -0.2, "> 0"),
-        (Cylinder, "V01", 0.0, "> 0"),
+        (Cylinder, "V01", 0.0, ">= 1e-09"),
         (Cylinder, "d", -0.001, ">= 0"),
         (Tube, "L_t", -1.0, ">= 0"),
-        (Tube, "D_t", 0.0, "> 0"),
+        (Tube, "D_t", 0.0, ">= 0.0001"),
         (Valve, "R_h", -1e-3, "> 0"),
         (Valve, "p_w", -1e-4, ">= 0"),  # p_w < 0
         (Valve, "c_f", 1.2, "<= 1"),

@@ -140,7 +140,7 @@ def check_rows(scenario: Scenario, options: SolverOptions) -> None:
     if rows > options.max_rows:
         raise ParameterError(
             f"scenario {scenario.name!r} may last {longest_duration(scenario):g} s, which at "
-            f"solver.dt_out = {options.dt_out:g} s is up to {rows:.0f} rows of time series, "
+            f"solver.dt_out = {options.dt_out:g} s is up to {rows:.3g} rows of time series, "
             f"more than solver.max_rows = {options.max_rows}; set a larger solver.dt_out "
             "(or solver.max_rows)"
         )

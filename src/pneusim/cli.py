@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import os
 import signal
 import sys
@@ -232,6 +233,14 @@ def cmd_optimise(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     outputs.check_output_dir(out)
+    for name, value, least in (("--richer", args.richer, 0), ("--grid", args.grid, 3),
+                               ("--max-runs", args.max_runs, 3)):
+        if not least <= value <= 100_000:
+            raise InputError(f"{name} {value}: expected a whole number in [{least}, 100000]")
+    if not (math.isfinite(args.max_seconds) and 0.0 < args.max_seconds <= 1e6):
+        raise InputError(f"--max-seconds {args.max_seconds:g}: expected a time in (0, 1e6] s")
+    if not (math.isfinite(args.limit) and args.limit > 0.0):
+        raise InputError(f"--limit {args.limit:g}: expected a time > 0 s")
     _, system, options = _setup([], args.params, args.set or [])
     base = _strategy(args, switch=1.0 if args.strategy in (None, "position") else 1.0)
     metric = f"{args.metric}_time_s"

@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
+import stat
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -190,8 +191,30 @@ def _parameter_tables(
     return _convert_all(raw, source, prefix, base, base_options)
 
 
+MAX_FILE_BYTES = 10_000_000
+"""The largest input file read (a parameter or scenario file is a few kB)."""
+
+
 def _read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a TOML file; every failure is an :class:`InputError` naming the file."""
+    """Read a TOML file; every failure is an :class:`InputError` naming the file.
+
+    Only a regular file is read (a FIFO would block, a device like ``/dev/zero`` never
+    end), and only up to :data:`MAX_FILE_BYTES`.
+    """
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{path}: is a directory, expected a TOML file")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{path}: is not a regular file (a pipe, a device, ...); expected a "
+                         "TOML file")
+    if info.st_size > MAX_FILE_BYTES:
+        raise InputError(f"{path}: {info.st_size} bytes, more than the {MAX_FILE_BYTES} an "
+                         "input file may have")
     try:
         data = Path(path).read_bytes()
     except FileNotFoundError:

@@ -142,8 +142,12 @@ def optimise_switch(limit: float, system: System | None = None, base: Strategy |
     if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 0):
         raise ParameterError(f"limit = {limit!r}: must be a time > 0 s")
     lo, hi = FAMILY_RANGES[base.rule] if bounds is None else bounds
-    if not lo < hi:
-        raise ParameterError(f"bounds = ({lo!r}, {hi!r}): expected low < high")
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ParameterError(f"bounds = ({lo!r}, {hi!r}): expected finite low < high")
+    _check_count("max_runs", max_runs, 3)
+    if not (isinstance(max_seconds, (int, float)) and math.isfinite(max_seconds)
+            and 0.0 < max_seconds <= 1e6):
+        raise ParameterError(f"max_seconds = {max_seconds!r}: expected a time in (0, 1e6] s")
     if not 3 <= n_grid <= max_runs:
         raise ParameterError(f"n_grid = {n_grid}: expected 3 <= n_grid <= max_runs "
                              f"({max_runs})")
@@ -217,6 +221,12 @@ def optimise_switch(limit: float, system: System | None = None, base: Strategy |
                    time.perf_counter() - t0)
 
 
+def _check_count(name: str, value: object, least: int, most: int = 100_000) -> None:
+    """Refuse a count that is not an integer in ``[least, most]``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not least <= value <= most:
+        raise ParameterError(f"{name} = {value!r}: expected an integer in [{least}, {most}]")
+
+
 def pareto(points: pd.DataFrame, time_col: str = "cycle_time_s",
            gain_col: str = "saving_percent") -> np.ndarray:
     """Mask of the points no other point beats on both (less time, more saving)."""
@@ -248,6 +258,7 @@ def frontier(system: System | None = None, n_per_rule: int = 32, *,
 
     system = System() if system is None else system
     options = SolverOptions() if options is None else options
+    _check_count("n_per_rule", n_per_rule, 1)
     for r in rules:
         if r not in RULES:
             raise ParameterError(f"rule {r!r}: expected one of {', '.join(RULES)}")

@@ -52,13 +52,28 @@ def write_json(summary: Mapping[str, Any], path: str | os.PathLike[str]) -> None
 
 
 def check_output_dir(out_dir: str | os.PathLike[str]) -> None:
-    """Refuse (:class:`InputError`) an output path that exists but is not a directory."""
+    """Refuse (:class:`InputError`) an output path that cannot become a folder of results.
+
+    Refused: a path whose first existing part is not a folder, a symbolic link that leads
+    nowhere, a name longer than the file system allows.
+    """
     path = Path(out_dir)
     for p in (path, *path.parents):
-        if p.exists():
-            if not p.is_dir():
-                raise InputError(f"--out {out_dir}: {p} exists and is not a directory")
-            break
+        try:
+            if p.is_symlink() and not p.exists():
+                raise InputError(f"--out {out_dir}: {p} is a symbolic link to nothing "
+                                 f"({os.readlink(p)}); remove it or give another folder")
+            if p.exists():
+                if not p.is_dir():
+                    raise InputError(f"--out {out_dir}: {p} exists and is not a directory")
+                break
+        except OSError as exc:
+            what = exc.strerror or str(exc)
+            raise InputError(f"--out {_short(os.fspath(out_dir))}: {what.lower()}") from None
+
+
+def _short(text: str) -> str:
+    return text if len(text) <= 80 else text[:60] + "..." + text[-12:]
 
 
 def _make_dirs(path: Path, made: list[Path]) -> None:

@@ -58,19 +58,32 @@ def param(
     return field(default=default, metadata=meta)
 
 
+def num(x: float) -> str:
+    """A number for a message: short (``%g``) where that is exact, else every digit.
+
+    So a rule ``<= 5/3`` reads ``<= 1.6666666666666667`` rather than ``<= 1.66667``, and a
+    refused 1.0000001 is not shown as 1.
+    """
+    short = f"{x:g}"
+    try:
+        return short if float(short) == x else repr(float(x))
+    except OverflowError:  # an integer beyond the float range
+        return _short(x)
+
+
 def range_text(meta: dict[str, Any]) -> str:
     """Human-readable valid range of a parameter, e.g. ``> 0`` or ``[1, 1.4]``."""
     if meta.get("choices"):
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     lo = hi = ""
     if meta.get("gt") is not None:
-        lo = f"> {meta['gt']:g}"
+        lo = f"> {num(meta['gt'])}"
     elif meta.get("ge") is not None:
-        lo = f">= {meta['ge']:g}"
+        lo = f">= {num(meta['ge'])}"
     if meta.get("lt") is not None:
-        hi = f"< {meta['lt']:g}"
+        hi = f"< {num(meta['lt'])}"
     elif meta.get("le") is not None:
-        hi = f"<= {meta['le']:g}"
+        hi = f"<= {num(meta['le'])}"
     text = " and ".join(s for s in (lo, hi) if s)
     if meta.get("integer"):
         text = ("integer " + text).strip()
@@ -111,8 +124,8 @@ class Component:
             if not finite:
                 raise ParameterError(f"{name} = {_short(value)}: must be finite")
             if meta.get("integer"):
-                if float(value) != int(value):
-                    raise ParameterError(f"{name} = {value!r}: must be an integer")
+                if not isinstance(value, numbers.Integral) and not float(value).is_integer():
+                    raise ParameterError(f"{name} = {num(value)}: must be an integer")
                 object.__setattr__(self, f.name, int(value))
             else:
                 object.__setattr__(self, f.name, float(value))
@@ -125,7 +138,7 @@ class Component:
             )
             if bad:
                 raise ParameterError(
-                    f"{name} = {value:g} {meta['unit']}: must be {range_text(meta)}"
+                    f"{name} = {num(value)} {meta['unit']}: must be {range_text(meta)}"
                 )
         self._check()
 
@@ -135,7 +148,7 @@ class Component:
     def _fail(self, name: str, rule: str) -> None:
         value = getattr(self, name)
         unit = self.__dataclass_fields__[name].metadata["unit"]  # type: ignore[attr-defined]
-        raise ParameterError(f"{self.part}.{name} = {value:g} {unit}: {rule}")
+        raise ParameterError(f"{self.part}.{name} = {num(value)} {unit}: {rule}")
 
 
 @dataclass(frozen=True)
@@ -187,8 +200,8 @@ class Cylinder(Component):
     D: float = param(0.032, "m", "bore (piston diameter)", gt=0, le=2)
     d: float = param(0.012, "m", "rod diameter (must be below the bore)", ge=0)
     L: float = param(0.200, "m", "stroke", gt=0, le=20)
-    V01: float = param(5.0e-6, "m^3", "dead volume of chamber 1 (cap side)", gt=0, le=1)
-    V02: float = param(5.0e-6, "m^3", "dead volume of chamber 2 (rod side)", gt=0, le=1)
+    V01: float = param(5.0e-6, "m^3", "dead volume of chamber 1 (cap side)", ge=1e-9, le=1)
+    V02: float = param(5.0e-6, "m^3", "dead volume of chamber 2 (rod side)", ge=1e-9, le=1)
     M_p: float = param(0.3, "kg", "piston and rod mass", gt=0, le=1e5)
 
     def _check(self) -> None:
@@ -254,7 +267,8 @@ class Valve(Component):
     """Proportional 5/3 valve: spool dynamics (eq. 7) and metering edges (eq. 8-11)."""
 
     part = "valve"
-    n_h: int = param(6, "-", "number of circular ports per metering edge", ge=1, integer=True)
+    n_h: int = param(6, "-", "number of circular ports per metering edge", ge=1, le=1000,
+                     integer=True)
     R_h: float = param(1.0e-3, "m", "port radius", gt=0)
     p_w: float = param(1.05e-3, "m", "land position (> R_h: overlapped spool)", ge=0)
     c_f: float = param(0.62, "-", "discharge coefficient", gt=0, le=1)
@@ -276,7 +290,7 @@ class Tube(Component):
 
     part = "tube"
     L_t: float = param(1.0, "m", "tube length (0: valve mounted on the cylinder)", ge=0, le=50)
-    D_t: float = param(4.0e-3, "m", "tube inner diameter", gt=0, le=0.5)
+    D_t: float = param(4.0e-3, "m", "tube inner diameter", ge=1e-4, le=0.5)
     segments: int = param(2, "-", "transmission-line segments per tube", ge=2, le=64,
                           integer=True, const="n_seg")
     wave_speed: str = param(

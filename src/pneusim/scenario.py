@@ -31,7 +31,7 @@ from typing import Any
 from .control import check_controller
 from .errors import ScenarioError
 from .model.layout import SIGNALS
-from .params import System
+from .params import System, num
 
 OPS = (">=", "<=", "falls_below", "rises_above")
 REFERENCES = ("extended", "retracted", "mid", "supply", "ambient")
@@ -163,7 +163,7 @@ class Step:
         if self.valve is not None:
             u = _number(self.valve, f"{what}: valve")
             if not -1.0 <= u <= 1.0:
-                raise ScenarioError(f"{what}: valve = {u:g}: the command must lie in [-1, 1]")
+                raise ScenarioError(f"{what}: valve = {num(u)}: the command must lie in [-1, 1]")
             object.__setattr__(self, "valve", u)
         if self.bridge is not None and not isinstance(self.bridge, bool):
             raise ScenarioError(f"{what}: bridge = {self.bridge!r}: must be true or false")
@@ -185,6 +185,13 @@ class Step:
             raise ScenarioError(f"{what}: timeout = {tmo:g} s: must be > 0")
         object.__setattr__(self, "timeout", tmo)
 
+
+P_INITIAL = (1.0, 1e8)
+"""Range of an initial chamber pressure, Pa absolute (the supply pressure's upper limit)."""
+T_INITIAL = (1.0, 2000.0)
+"""Range of an initial chamber temperature, K (the temperatures' upper limit)."""
+V_INITIAL = 100.0
+"""Largest initial piston speed, m/s (a pneumatic piston moves at a few m/s)."""
 
 _POSITIONS = {"retracted", "extended", "mid"}
 _PRESSURES = {"ambient", "supply"}
@@ -225,17 +232,23 @@ class Initial:
                     )
             else:
                 p = _number(value, f"initial.{name}")
-                if not p > 0.0:
-                    raise ScenarioError(f"initial.{name} = {p:g} Pa: must be > 0 (absolute)")
+                if not P_INITIAL[0] <= p <= P_INITIAL[1]:
+                    raise ScenarioError(f"initial.{name} = {p:g} Pa: must lie in "
+                                        f"[{P_INITIAL[0]:g}, {P_INITIAL[1]:g}] Pa (absolute)")
                 object.__setattr__(self, name, p)
         for name in ("T1", "T2"):
             value = getattr(self, name)
             if value is not None:
                 T = _number(value, f"initial.{name}")
-                if not T > 0.0:
-                    raise ScenarioError(f"initial.{name} = {T:g} K: must be > 0")
+                if not T_INITIAL[0] <= T <= T_INITIAL[1]:
+                    raise ScenarioError(f"initial.{name} = {T:g} K: must lie in "
+                                        f"[{T_INITIAL[0]:g}, {T_INITIAL[1]:g}] K")
                 object.__setattr__(self, name, T)
-        object.__setattr__(self, "v", _number(self.v, "initial.v"))
+        v = _number(self.v, "initial.v")
+        if not abs(v) <= V_INITIAL:
+            raise ScenarioError(f"initial.v = {v:g} m/s: must lie in [-{V_INITIAL:g}, "
+                                f"{V_INITIAL:g}] m/s")
+        object.__setattr__(self, "v", v)
         object.__setattr__(self, "x_s", _number(self.x_s, "initial.x_s"))
 
     def resolve(self, system: System) -> dict[str, float]:

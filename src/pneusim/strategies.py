@@ -35,6 +35,8 @@ from .errors import ScenarioError
 from .scenario import STROKE_END, Initial, Scenario, Step, reference_task
 
 RULES = ("position", "time", "pressure", "speed")
+LONGEST = 3600.0
+"""The longest phase of a strategy (a bridging time, a timeout, a dwell), s."""
 
 
 @dataclass(frozen=True)
@@ -72,11 +74,16 @@ class Strategy:
         if not 0.0 < self.valve_after <= 1.0:
             raise ScenarioError(f"strategy valve_after = {self.valve_after:g}: must lie in "
                                 "(0, 1]")
-        if self.retract_bridge < 0.0:
+        if not 0.0 <= self.retract_bridge <= LONGEST:
             raise ScenarioError(f"strategy retract_bridge = {self.retract_bridge:g} s: must "
-                                "be >= 0")
-        if not self.timeout > 0.0 or self.dwell < 0.0:
-            raise ScenarioError("strategy timeout must be > 0 s and dwell >= 0 s")
+                                f"lie in [0, {LONGEST:g}] s")
+        if not 0.0 < self.timeout <= LONGEST or not 0.0 <= self.dwell <= LONGEST:
+            raise ScenarioError(f"strategy timeout = {self.timeout:g} s, dwell = "
+                                f"{self.dwell:g} s: the timeout must lie in (0, {LONGEST:g}] "
+                                f"s, the dwell in [0, {LONGEST:g}] s")
+        if self.rule == "time" and self.switch > LONGEST:
+            raise ScenarioError(f"strategy switch = {self.switch:g} s: the time rule takes at "
+                                f"most {LONGEST:g} s")
 
     def until(self, L: float) -> tuple[str | None, float | None]:
         """The bridging phase's ``(condition, duration)`` for a stroke of ``L`` m."""

@@ -312,8 +312,14 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
                     h *= rules.wave_retry_factor(dw)
                     continue
                 fac = min(fac, rules.wave_growth(dw))
-            # --- the new state must be one the model can go on from ---
+            # --- the new state must be one the model can go on from: if not, a shorter
+            # step (a piston that overshot into a dead volume of 1 mm^3, say) ---
             status = state_problem(y1)
+            if status != OK and rules.may_shorten(h, t):
+                n_rej += 1
+                h *= 0.25
+                status = OK
+                continue
             if status == OK and n_steps + 1 > max_steps:
                 status = rules.E_MAXSTEPS
             if status != OK:
@@ -531,8 +537,11 @@ class CompiledRun:
                         self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw, condition,
                         float(t_end), self.step_index, self.tol, self.record, self.rec,
                         self.carry, mark[1] + CHUNK, self.y_fail)
-            except RuntimeError as exc:  # raised inside the compiled code (no time there)
-                raise SimulationError(str(exc), self.t, self.y) from exc
+            except (RuntimeError, ArithmeticError, ValueError) as exc:
+                # raised inside the compiled code (a singular Newton matrix, a division by
+                # zero): the time and state are those of the last accepted step
+                raise SimulationError(f"{type(exc).__name__} in the integrator: {exc}",
+                                      self.t, self.y) from exc
             self.guard.check()
             if self.guard.out_of_time():
                 raise SimulationError(rules.out_of_time(

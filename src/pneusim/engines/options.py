@@ -30,8 +30,8 @@ class SolverOptions(Component):
                             "segment's delay)", gt=0)
     dt_out: float = param(1e-3, "s", "spacing of the output time grid", gt=0)
     max_steps: int = param(2_000_000, "-", "most integration steps before a run is abandoned",
-                           ge=1, integer=True)
+                           ge=1, le=1e12, integer=True)
     max_rows: int = param(500_000, "-", "most rows of time series a run may keep (a longer "
-                          "run needs a larger dt_out)", ge=1, integer=True)
+                          "run needs a larger dt_out)", ge=1, le=1e9, integer=True)
     max_seconds: float = param(600.0, "s", "most wall-clock time a run may take; a run that "
                                "needs more ends with a diagnosis", gt=0, le=1e6)

@@ -90,6 +90,15 @@ def wave_growth(dw: float) -> float:
 
 
 @jitable
+def may_shorten(h: float, t: float) -> bool:
+    """Whether a step of ``h`` at ``t`` that led to an impossible state may be retried shorter.
+
+    Below a step of 1e-12 of the time (or of a second) the state is taken as the run's end.
+    """
+    return h > 1e-12 * max(1.0, abs(t))
+
+
+@jitable
 def same_time_events(te: float, t_last: float, count: int) -> int:
     """How many switches in a row have happened at one instant, with one more at ``te``."""
     return count + 1 if te - t_last < SAME_TIME else 0

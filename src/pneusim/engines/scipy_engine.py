@@ -210,6 +210,13 @@ class ScipyRun:
         y_old = np.array(self.y)
         while True:
             t_new, y_new = self._step(solver)
+            if state_problem(y_new) != STATE_OK and rules.may_shorten(t_new - t_old, t_old):
+                # an impossible state (a piston that overshot into a tiny dead volume):
+                # retried from the last accepted point with a shorter step
+                self.h_last = 0.25 * (t_new - t_old)
+                self.t, self.y = t_old, y_old
+                return None
+            self.check(t_new, y_new)
             if self.hist is not None and not self._waves_allow(t_old, t_new, y_new, solver):
                 self.t, self.y = t_old, y_old  # retried from the last accepted point
                 return None
@@ -242,7 +249,6 @@ class ScipyRun:
             raise SimulationError(f"the integrator failed ({message})", solver.t, solver.y)
         if solver.step_size is not None and solver.step_size > 0:
             self.h_last = solver.step_size
-        self.check(solver.t, solver.y)
         if self.n_steps % 100 == 0:
             self._check_time(solver.t, solver.y)
         return solver.t, solver.y

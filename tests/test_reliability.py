@@ -1,0 +1,127 @@
+"""Regressions of inputs that once crashed, hung or misled: each now gets its one line.
+
+Every case is one that a user, or a user's machine, met: a traceback where exit code 2 and
+one line were promised, a read that blocked for ever, a message that hid the rule, a run
+that failed where the other engine went through.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+import pneusim
+from pneusim.analysis import check_rows
+from pneusim.cli import main
+
+
+def _error(capsys: pytest.CaptureFixture[str], argv: list[str], out: Path,
+           needles: list[str], seconds: float = 30.0) -> str:
+    """Run ``argv``: exit 2 within ``seconds``, one error line naming ``needles``, no files."""
+    t0 = time.monotonic()
+    rc = main([*argv, "--out", str(out)])
+    took = time.monotonic() - t0
+    captured = capsys.readouterr()
+    assert rc == 2, captured
+    lines = [line for line in captured.err.splitlines() if "compiling" not in line]
+    assert len(lines) == 1 and lines[0].startswith("pneusim: error: "), captured.err
+    assert "Traceback" not in captured.err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    assert took < seconds
+    try:
+        assert not out.exists() or not any(out.iterdir())
+    except OSError:  # a name the file system refuses: nothing can have been written there
+        pass
+    return lines[0]
+
+
+@pytest.mark.parametrize("setting, needles", [
+    ("tube.D_t=1e-300", ["tube.D_t = 1e-300 m", ">= 0.0001"]),
+    ("cylinder.V01=1e-300", ["cylinder.V01 = 1e-300 m^3", ">= 1e-09"]),
+    ("solver.max_steps=1e30", ["solver.max_steps", "<= 1e+12"]),
+    ("solver.max_rows=100000000000000000000", ["solver.max_rows", "<= 1e+09"]),
+    ("valve.n_h=1000000000000000000000000000000", ["valve.n_h", "integer >= 1 and <= 1000"]),
+    ("valve.n_h=2.5", ["valve.n_h = 2.5: must be an integer"]),
+    ("gas.kappa=1.7", ["gas.kappa = 1.7", "<= 1.6666666666666667"]),
+])
+def test_absurd_settings_are_refused_up_front_with_the_rule(tmp_path, capsys, setting,
+                                                            needles):
+    _error(capsys, ["run", "--set", setting], tmp_path / "out", needles, seconds=5.0)
+
+
+@pytest.mark.parametrize("line, needles", [
+    ("P1 = 1e300", ["initial.P1 = 1e+300 Pa", "[1, 1e+08] Pa"]),
+    ("P2 = 1e-300", ["initial.P2 = 1e-300 Pa", "[1, 1e+08] Pa"]),
+    ("T1 = 1e300", ["initial.T1 = 1e+300 K", "[1, 2000] K"]),
+    ("T2 = 1e-300", ["initial.T2 = 1e-300 K", "[1, 2000] K"]),
+    ("v = 1e300", ["initial.v = 1e+300 m/s", "[-100, 100] m/s"]),
+    ("v = -1e10", ["initial.v = -1e+10 m/s"]),
+])
+def test_extreme_initial_values_are_refused(tmp_path, capsys, line, needles):
+    path = tmp_path / "task.toml"
+    path.write_text(f'name = "x"\n[initial]\n{line}\n[[steps]]\nname = "d"\nduration = 0.01\n')
+    _error(capsys, ["run", str(path)], tmp_path / "out", needles, seconds=5.0)
+
+
+def test_a_command_just_outside_its_range_is_shown_with_every_digit(tmp_path, capsys):
+    path = tmp_path / "task.toml"
+    path.write_text('name = "x"\n[[steps]]\nname = "d"\nvalve = 1.0000001\nduration = 0.01\n')
+    _error(capsys, ["run", str(path)], tmp_path / "out", ["valve = 1.0000001", "[-1, 1]"])
+
+
+def test_a_parameter_file_that_is_a_fifo_or_a_device_is_refused_not_read(tmp_path, capsys):
+    fifo = tmp_path / "params.toml"
+    os.mkfifo(fifo)
+    _error(capsys, ["run", "--params", str(fifo)], tmp_path / "out",
+           ["params.toml", "not a regular file"], seconds=5.0)
+    _error(capsys, ["run", "--params", "/dev/zero"], tmp_path / "out",
+           ["/dev/zero", "not a regular file"], seconds=5.0)
+
+
+def test_an_oversized_parameter_file_is_refused(tmp_path, capsys):
+    path = tmp_path / "huge.toml"
+    path.write_bytes(b"# " + b"x" * 11_000_000 + b"\n")
+    _error(capsys, ["run", "--params", str(path)], tmp_path / "out", ["huge.toml", "bytes"])
+
+
+def test_output_paths_that_cannot_be_folders_are_refused_plainly(tmp_path, capsys):
+    long = tmp_path / ("a" * 300)
+    line = _error(capsys, ["run"], long, ["file name too long"], seconds=5.0)
+    assert len(line) < 200
+    link = tmp_path / "dangling"
+    link.symlink_to(tmp_path / "nowhere" / "at-all")
+    _error(capsys, ["run"], link, ["symbolic link to nothing", "nowhere"], seconds=5.0)
+
+
+@pytest.mark.parametrize("args, needles", [
+    (["optimise", "--limit", "1.45", "--richer", "-1"], ["--richer -1"]),
+    (["optimise", "--limit", "1.45", "--max-seconds", "0"], ["--max-seconds 0"]),
+    (["optimise", "--limit", "1.45", "--max-seconds", "nan"], ["--max-seconds nan"]),
+    (["optimise", "--limit", "1.45", "--max-seconds", "-5"], ["--max-seconds -5"]),
+    (["optimise", "--limit", "nan"], ["--limit nan"]),
+    (["compare", "--retract-bridge", "1e308"], ["retract_bridge = 1e+308 s", "[0, 3600]"]),
+])
+def test_bad_design_options_are_refused_before_any_run(tmp_path, capsys, args, needles):
+    _error(capsys, args, tmp_path / "out", needles, seconds=5.0)
+
+
+def test_a_row_count_in_a_refusal_is_short():
+    hour = pneusim.Scenario("long", (pneusim.Step("dwell", "dwell", duration=3600.0),) * 40)
+    with pytest.raises(pneusim.ParameterError) as info:
+        check_rows(hour, pneusim.SolverOptions(dt_out=1e-9, max_rows=10))
+    assert "1.44e+14 rows" in str(info.value)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "scipy"])
+def test_a_dead_volume_at_its_lower_limit_runs_on_both_engines(engine):
+    # The piston, stopping hard against a chamber of 1 mm^3, once overshot its stop in one
+    # step by more than the chamber is long; that step is now retried shorter.
+    system = pneusim.System().with_overrides({"cylinder.V01": 1e-9, "cylinder.V02": 1e-9})
+    s = pneusim.simulate(system, options=pneusim.SolverOptions(engine=engine)).summary
+    assert s["completed"]
+    assert s["extension_time_s"] == pytest.approx(0.1417, rel=2e-3)
+    assert s["retraction_time_s"] == pytest.approx(0.1771, rel=2e-3)
