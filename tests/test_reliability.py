@@ -125,3 +125,49 @@ def test_a_dead_volume_at_its_lower_limit_runs_on_both_engines(engine):
     assert s["completed"]
     assert s["extension_time_s"] == pytest.approx(0.1417, rel=2e-3)
     assert s["retraction_time_s"] == pytest.approx(0.1771, rel=2e-3)
+
+
+@pytest.mark.parametrize("settings", [["tube.L_t=1e-6"],
+                                      ["tube.L_t=1e-3", "tube.segments=64"]])
+def test_a_tube_whose_delay_would_need_billions_of_steps_is_refused_up_front(tmp_path, capsys,
+                                                                          settings):
+    args = ["run"] + [a for s in settings for a in ("--set", s)]
+    _error(capsys, args, tmp_path / "out", ["segment's delay", "solver.max_steps",
+                                           "tube.L_t = 0"], seconds=5.0)
+
+
+class _Sampled(pneusim.Controller):
+    sample_time = 1e-3
+
+    def __init__(self, command=0.5):
+        self.command = command
+
+    def update(self, m):
+        return pneusim.Command(valve=self.command)
+
+
+def _controlled(ctrl, duration=0.05):
+    return pneusim.Scenario("c", (pneusim.Step("c", controller=ctrl, duration=duration),))
+
+
+def test_a_sample_time_changed_after_the_step_was_made_is_checked_again():
+    ctrl = _Sampled()
+    task = _controlled(ctrl)
+    ctrl.sample_time = 0.0  # once looped for ever, memory growing
+    with pytest.raises(pneusim.ControllerError, match="sample_time = 0.0"):
+        pneusim.simulate(scenario=task)
+
+
+def test_a_command_beyond_the_float_range_is_a_controller_error():
+    with pytest.raises(pneusim.ControllerError, match="not a finite number"):
+        pneusim.simulate(scenario=_controlled(_Sampled(10**400)))
+
+
+def test_a_controller_that_would_keep_millions_of_samples_is_refused_up_front():
+    fast = _Sampled()
+    fast.sample_time = 1e-6
+    task = _controlled(fast, duration=3600.0)
+    t0 = time.monotonic()
+    with pytest.raises(pneusim.ParameterError, match="3.6e\\+09 samples"):
+        pneusim.simulate(scenario=task, options=pneusim.SolverOptions(dt_out=10.0))
+    assert time.monotonic() - t0 < 1.0

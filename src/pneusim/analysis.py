@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
+from .control import check_controller
 from .engines import SolverOptions, integrate
 from .engines.driver import StepRecord, compile_condition, condition_holds
 from .errors import ParameterError, SimulationError
@@ -131,12 +132,26 @@ def tracking(result: Result, target: float, band: float = 0.5e-3,
 
 def longest_duration(scenario: Scenario) -> float:
     """The longest a scenario can last: its durations plus its timeouts, s."""
-    return sum(s.duration if s.duration is not None else s.timeout for s in scenario.steps)
+    return scenario.longest_duration
 
 
 def check_rows(scenario: Scenario, options: SolverOptions) -> None:
-    """Refuse up front a run whose time series could outgrow ``solver.max_rows``."""
+    """Refuse up front a run that could keep more than ``solver.max_rows`` rows.
+
+    Counted: the rows of its time series, and the samples of each controller.
+    """
     rows = longest_duration(scenario) / options.dt_out + 2 * len(scenario.steps) + 1
+    for step in scenario.steps:
+        if step.controller is not None:
+            check_controller(step.controller, f"step {step.name!r}")
+            longest = step.duration if step.duration is not None else step.timeout
+            samples = longest / float(step.controller.sample_time)
+            if samples > options.max_rows:
+                raise ParameterError(
+                    f"step {step.name!r} may last {longest:g} s, which at its controller's "
+                    f"sample_time = {step.controller.sample_time:g} s is up to "
+                    f"{samples:.3g} samples, more than solver.max_rows = "
+                    f"{options.max_rows}; shorten the step or raise solver.max_rows")
     if rows > options.max_rows:
         raise ParameterError(
             f"scenario {scenario.name!r} may last {longest_duration(scenario):g} s, which at "

@@ -115,10 +115,15 @@ def read_command(out: Any, t: float, what: str) -> tuple[float, int]:
     if valve is None:
         u = math.nan
     else:
-        if isinstance(valve, bool) or not isinstance(valve, numbers.Real) \
-                or not math.isfinite(valve):
+        try:
+            finite = not isinstance(valve, bool) and isinstance(valve, numbers.Real) \
+                and math.isfinite(valve)
+        except OverflowError:  # an integer beyond the float range
+            finite = False
+        if not finite:
+            text = repr(valve) if len(repr(valve)) <= 40 else repr(valve)[:20] + "..."
             raise ControllerError(
-                f"{what} at t = {t:.6g} s: valve command {valve!r} is not a finite number"
+                f"{what} at t = {t:.6g} s: valve command {text} is not a finite number"
             )
         u = min(1.0, max(-1.0, float(valve)))
     if bridge is None:

@@ -301,6 +301,11 @@ class Scenario:
             raise ScenarioError(f"locked = {self.locked!r}: must be true or false")
 
     @property
+    def longest_duration(self) -> float:
+        """The longest the scenario can last: its durations plus its timeouts, s."""
+        return sum(s.duration if s.duration is not None else s.timeout for s in self.steps)
+
+    @property
     def bridges(self) -> bool:
         """Whether any step opens the bridge."""
         return any(s.bridge for s in self.steps)

@@ -16,7 +16,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from ..control import Measurement, read_command
+from ..control import Measurement, check_controller, read_command
 from ..model import assembly
 from ..model.constants import Constants
 from ..model.layout import SIGNAL_INDEX
@@ -67,6 +67,8 @@ class EngineRun(Protocol):
     step_index: int
     steps: list[StepRecord]
     samples: list[Sample]
+    record: bool
+    """Whether the run keeps its time series and controller samples."""
 
     @property
     def t(self) -> float:
@@ -125,6 +127,7 @@ def _run_controller(run: EngineRun, step: Step, index: int, t_end: float,
     ctrl = step.controller
     what = f"step {step.name!r}: controller {getattr(ctrl, 'name', type(ctrl).__name__)!r}"
     ctrl.reset(run.system)
+    check_controller(ctrl, what)  # again: reset() or the user may have changed it since
     t0 = run.t
     ts = float(ctrl.sample_time)
     n = 0
@@ -140,8 +143,9 @@ def _run_controller(run: EngineRun, step: Step, index: int, t_end: float,
             raise
         u, bridge = read_command(out, run.t, what)
         run.command(u, bridge)
-        run.samples.append(Sample(m.t, index, m.x, m.v, m.P1, m.P2,
-                                  *assembly.commands(run.d)))
+        if run.record:
+            run.samples.append(Sample(m.t, index, m.x, m.v, m.P1, m.P2,
+                                      *assembly.commands(run.d)))
         n += 1
         if run.advance(min(t0 + n * ts, t_end), cond, level):
             return True

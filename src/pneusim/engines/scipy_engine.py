@@ -47,6 +47,7 @@ class ScipyRun:
 
     def __init__(self, setup: RunSetup) -> None:
         self.setup = setup
+        self.record = True
         self.system = setup.system
         self.opt = setup.options
         self.k = setup.k
@@ -156,7 +157,7 @@ class ScipyRun:
             raise SimulationError(STATE_PROBLEMS[problem], t, y)
 
     # --- recording ---------------------------------------------------------------------
-    def record(self, t: float, y: np.ndarray) -> None:
+    def record_row(self, t: float, y: np.ndarray) -> None:
         """Keep one row of the time series."""
         self.rows_t.append(t)
         self.rows_y.append(np.array(y))
@@ -169,7 +170,7 @@ class ScipyRun:
         while self.n_out * self.opt.dt_out <= t_b:
             tg = self.n_out * self.opt.dt_out
             if tg > t_a:
-                self.record(tg, dense(tg))
+                self.record_row(tg, dense(tg))
             self.n_out += 1
 
     # --- integration -------------------------------------------------------------------
@@ -344,5 +345,5 @@ class ScipyRun:
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if not self.rows_t or self.rows_t[-1] < self.t:
-            self.record(self.t, self.y)
+            self.record_row(self.t, self.y)
 
