@@ -127,13 +127,16 @@ def test_a_dead_volume_at_its_lower_limit_runs_on_both_engines(engine):
     assert s["retraction_time_s"] == pytest.approx(0.1771, rel=2e-3)
 
 
-@pytest.mark.parametrize("settings", [["tube.L_t=1e-6"],
-                                      ["tube.L_t=1e-3", "tube.segments=64"]])
-def test_a_tube_whose_delay_would_need_billions_of_steps_is_refused_up_front(tmp_path, capsys,
-                                                                          settings):
+@pytest.mark.parametrize("settings, needles", [
+    (["tube.L_t=1e-6"], ["tube.L_t = 1e-06 m", "shorter than 0.01 m", "give 0"]),
+    (["tube.L_t=1e-3", "tube.segments=64"], ["tube.L_t = 0.001 m"]),
+    (["tube.L_t=0.02", "tube.segments=64"], ["0.312 mm long", "fewer segments"]),
+])
+def test_a_tube_whose_delay_would_bound_every_step_to_nanoseconds_is_refused(
+        tmp_path, capsys, settings, needles):
+    # once ran for minutes: no step may exceed one segment's delay
     args = ["run"] + [a for s in settings for a in ("--set", s)]
-    _error(capsys, args, tmp_path / "out", ["segment's delay", "solver.max_steps",
-                                           "tube.L_t = 0"], seconds=5.0)
+    _error(capsys, args, tmp_path / "out", needles, seconds=5.0)
 
 
 class _Sampled(pneusim.Controller):

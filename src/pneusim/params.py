@@ -284,6 +284,12 @@ class Valve(Component):
     )
 
 
+TUBE_SHORTEST = 0.01
+"""The shortest tube, m (shorter: set ``tube.L_t = 0``)."""
+SEGMENT_SHORTEST = 1e-3
+"""The shortest tube segment, m: its delay (3.4 us at 290 m/s) bounds every step."""
+
+
 @dataclass(frozen=True)
 class Tube(Component):
     """The two equal tubes between the valve and the chambers (eq. 3-6)."""
@@ -303,6 +309,15 @@ class Tube(Component):
     def _check(self) -> None:
         if self.Re_turb < self.Re_lam:
             self._fail("Re_turb", f"must be at least tube.Re_lam = {self.Re_lam:g}")
+        if 0.0 < self.L_t < TUBE_SHORTEST:
+            self._fail("L_t", f"a tube shorter than {TUBE_SHORTEST:g} m is no tube (and its "
+                       "delay would bound every step to nanoseconds); give 0 for a valve "
+                       "mounted on the cylinder")
+        if self.L_t > 0.0 and self.L_t / self.segments < SEGMENT_SHORTEST:
+            self._fail("L_t", f"in {self.segments} segments, each is "
+                       f"{1e3 * self.L_t / self.segments:.3g} mm long, less than the "
+                       f"{1e3 * SEGMENT_SHORTEST:g} mm a segment must have (its delay bounds "
+                       "every step); use fewer segments")
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
 from ..model import assembly
 from ..model.constants import Constants, build_constants
 from ..model.layout import difference_scales, state_scales
@@ -59,14 +58,6 @@ def set_up(system: System, scenario: Scenario, options: SolverOptions) -> RunSet
     w0 = assembly.initial_waves(k, init["P1"], init["P2"]) if k.has_tube else np.zeros(0)
     # The delay history must hold the waves a step reads: no step longer than one delay.
     max_step = min(options.max_step, k.tau) if k.has_tube else options.max_step
-    fewest = scenario.longest_duration / max_step
-    if k.has_tube and fewest > options.max_steps:
-        raise ParameterError(
-            f"tube.L_t = {system.tube.L_t:g} m in {system.tube.segments} segments: no step "
-            f"may exceed one segment's delay of {k.tau:.3g} s, so scenario "
-            f"{scenario.name!r} ({scenario.longest_duration:g} s at most) could need "
-            f"{fewest:.3g} steps, more than solver.max_steps = {options.max_steps}; use "
-            "fewer segments, a longer tube, or tube.L_t = 0 for a valve on the cylinder")
     scale = state_scales(k)
     return RunSetup(system, scenario, options, k, y0, d0, w0, max_step,
                     min(FIRST_STEP, max_step), scale, difference_scales(k),
