@@ -174,3 +174,18 @@ def test_a_controller_that_would_keep_millions_of_samples_is_refused_up_front():
     with pytest.raises(pneusim.ParameterError, match="3.6e\\+09 samples"):
         pneusim.simulate(scenario=task, options=pneusim.SolverOptions(dt_out=10.0))
     assert time.monotonic() - t0 < 1.0
+
+
+def test_a_task_of_thousands_of_steps_runs_and_plots_in_seconds(tmp_path, capsys):
+    # 5,000 one-millisecond steps once took 196 s and 574 MB, most of it the plot drawing a
+    # line and a label per step on every axis.
+    steps = "".join(f'[[steps]]\nname = "s{i}"\nvalve = {1.0 if i % 2 else -1.0}\n'
+                    'duration = 0.001\n' for i in range(3000))
+    path = tmp_path / "many.toml"
+    path.write_text('name = "many"\n[initial]\nx = "mid"\nP1 = "ambient"\nP2 = "ambient"\n'
+                    + steps)
+    t0 = time.monotonic()
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    assert time.monotonic() - t0 < 60.0
+    assert (tmp_path / "out" / "run.png").stat().st_size > 1000
+    capsys.readouterr()

@@ -53,18 +53,40 @@ def bridge_intervals(result: Result) -> list[tuple[float, float]]:
 
 
 def _shade_bridge(axes: list[Axes], result: Result, label: bool = True) -> None:
-    for j, (a, b) in enumerate(bridge_intervals(result)):
-        for k, ax in enumerate(axes):
-            ax.axvspan(a, b, color=BRIDGE_SHADE, alpha=0.12, lw=0,
-                       label="bridge open" if label and j == 0 and k == 0 else None)
+    """Shade the intervals with the bridge commanded open.
+
+    One patch per axis, however many intervals there are.
+    """
+    spans = bridge_intervals(result)
+    if not spans:
+        return
+    t = result.timeseries["t"].to_numpy()
+    on = result.timeseries["bridge"].to_numpy() > 0.5
+    for k, ax in enumerate(axes):
+        ax.fill_between(t, 0.0, 1.0, where=on, step="post", transform=ax.get_xaxis_transform(),
+                        color=BRIDGE_SHADE, alpha=0.12, lw=0,
+                        label="bridge open" if label and k == 0 else None)
+
+
+MAX_STEP_LABELS = 24
+"""Steps whose names are written along the top axis; a longer task shows only its lines."""
 
 
 def _mark_steps(axes: list[Axes], result: Result) -> None:
-    """Dashed lines at the start of each step; step names along the top axis."""
+    """Dashed lines at the start of each step, one collection per axis.
+
+    The step names go along the top axis when there are few enough to read.
+    """
+    starts = [rec.t_start for rec in result.steps[1:]]
+    for ax in axes:
+        if starts:
+            ax.vlines(starts, 0.0, 1.0, transform=ax.get_xaxis_transform(), colors="0.6",
+                      lw=0.6, linestyles="--")
     top = axes[0]
-    for rec in result.steps[1:]:
-        for ax in axes:
-            ax.axvline(rec.t_start, color="0.6", lw=0.6, ls="--")
+    if len(result.steps) > MAX_STEP_LABELS:
+        top.annotate(f"{len(result.steps)} steps", xy=(0.0, 1.0), xycoords="axes fraction",
+                     xytext=(2, 2), textcoords="offset points", fontsize=7, color="0.35")
+        return
     for rec in result.steps:
         top.annotate(rec.name, xy=(rec.t_start, 1.0), xycoords=("data", "axes fraction"),
                      xytext=(2, 2), textcoords="offset points", fontsize=7, color="0.35",
@@ -93,7 +115,7 @@ def plot_run(result: Result, path: str | os.PathLike[str]) -> None:
     ax_p.plot(t, ts["P2"] / 1e5, label="P2", color="tab:purple")
     ax_p.axhline(system.supply.Ps / 1e5, color="0.5", lw=0.8, ls=":", label="supply Ps")
     ax_p.axhline(system.ambient.Pa / 1e5, color="0.7", lw=0.8, ls=":", label="ambient Pa")
-    ax_p.set_ylabel("P1, P2 [bar]")
+    ax_p.set_ylabel("P1, P2 [bar abs]")
     ax_s.plot(t, ts["x_s"] * 1e3, color="k")
     ax_s.set_ylabel("x_s [mm]")
     ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), system.gas.R), color="k")
@@ -150,7 +172,7 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
         ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), R), color=color, label=label)
     _shade_bridge([ax_x, ax_p, ax_m], bridging)
     ax_x.set_ylabel("x [mm]")
-    ax_p.set_ylabel("P1, P2 [bar]")
+    ax_p.set_ylabel("P1, P2 [bar abs]")
     ax_m.set_ylabel("m_sup [NL]")
     ax_m.set_xlabel("t [s]")
     ax_x.legend(loc="lower right", fontsize=8)
