@@ -469,9 +469,9 @@ def test_write_outputs_run(tmp_path: Path, short_results) -> None:
     plain, _, _ = short_results
     written = outputs.write_outputs(plain, tmp_path / "out")
     out = tmp_path / "out"
-    assert sorted(p.name for p in out.iterdir()) == ["run.png", "summary.json",
+    assert sorted(p.name for p in out.iterdir()) == [outputs.MARKER, "run.png", "summary.json",
                                                       "timeseries.csv"]
-    assert set(written) == set(out.iterdir())
+    assert set(written) == set(out.iterdir()) - {out / outputs.MARKER}
     header = (out / "timeseries.csv").read_text().splitlines()[0]
     assert header.split(",") == list(pneusim.COLUMNS)
     summary = json.loads((out / "summary.json").read_text())
@@ -483,7 +483,8 @@ def test_write_outputs_run(tmp_path: Path, short_results) -> None:
 def test_write_outputs_compare(tmp_path: Path, short_results) -> None:
     outputs.write_outputs(short_results, tmp_path)
     names = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
-    assert names == ["bridging/summary.json", "bridging/timeseries.csv", "compare.png",
+    assert names == [outputs.MARKER, "bridging/summary.json", "bridging/timeseries.csv",
+                     "compare.png",
                      "plain/summary.json", "plain/timeseries.csv", "summary.json"]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["saving_percent"] == pytest.approx(short_results[2]["saving_percent"])
@@ -492,7 +493,8 @@ def test_write_outputs_compare(tmp_path: Path, short_results) -> None:
 
 def test_write_outputs_without_plots(tmp_path: Path, short_results) -> None:
     outputs.write_outputs(short_results[0], tmp_path, plots=False)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [outputs.MARKER, "summary.json",
+                                                          "timeseries.csv"]
 
 
 @pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
@@ -527,7 +529,7 @@ def test_write_files_replaces_complete_files(tmp_path: Path) -> None:
     written = outputs.write_files(tmp_path, {"a.txt": lambda p: p.write_text("new")})
     assert written == [tmp_path / "a.txt"]
     assert (tmp_path / "a.txt").read_text() == "new"
-    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [outputs.MARKER, "a.txt"]
 
 
 def test_check_output_dir(tmp_path: Path) -> None:

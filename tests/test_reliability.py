@@ -189,3 +189,102 @@ def test_a_task_of_thousands_of_steps_runs_and_plots_in_seconds(tmp_path, capsys
     assert time.monotonic() - t0 < 60.0
     assert (tmp_path / "out" / "run.png").stat().st_size > 1000
     capsys.readouterr()
+
+
+# --- writers ----------------------------------------------------------------------------
+
+SHORT_TASK = """
+name = "short"
+[initial]
+x = "80 mm"
+[[steps]]
+name = "extend"
+phase = "extend"
+valve = 1.0
+until = "x >= extended - 0.0005"
+timeout = 1.0
+"""
+
+
+def test_four_writers_on_one_folder_leave_one_complete_consistent_set(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    (tmp_path / "short.toml").write_text(SHORT_TASK)
+    procs = [subprocess.Popen([sys.executable, "-m", "pneusim", "run", "short.toml", "--out",
+                               "out", "--set", f"load.M_L={m}"], cwd=tmp_path,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for m in (1.0, 2.0, 3.0, 4.0)]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    out = tmp_path / "out"
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [".pneusim-results", "run.png", "summary.json", "timeseries.csv"]
+    summary = json.loads((out / "summary.json").read_text())
+    last = (out / "timeseries.csv").read_text().splitlines()[-1].split(",")
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    m_sup = float(last[header.index("m_sup")])
+    assert m_sup == pytest.approx(summary["supply_air_kg"], rel=1e-8)  # one run's set
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".out.")]
+    assert leftovers == []
+
+
+def test_a_folder_holding_other_files_is_refused_not_replaced(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    t0 = time.monotonic()
+    assert main(["run", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds files that are not results" in err and "notes.txt" in err
+    assert time.monotonic() - t0 < 5.0  # refused before the simulation
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert (out / "notes.txt").read_text() == "keep me"
+
+
+def test_the_folder_the_command_runs_in_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rc = main(["run", "--out", "."])
+    assert rc == 2 and "the folder this command runs in" in capsys.readouterr().err
+
+
+def test_a_failed_write_leaves_the_previous_results_whole(tmp_path, capsys, monkeypatch):
+    from pneusim import outputs
+
+    out = tmp_path / "out"
+    assert main(["run", "--out", str(out), "--set", "solver.rtol=1e-4"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def disk_full(*args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(outputs, "write_json", disk_full)
+    assert main(["run", "--out", str(out), "--set", "load.M_L=4"]) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    capsys.readouterr()
+
+
+def test_a_writer_killed_midway_leaves_no_partial_results_under_the_final_name(tmp_path):
+    import subprocess
+    import sys
+
+    code = (
+        "import os, signal, pneusim\n"
+        "from pneusim import outputs\n"
+        "r = pneusim.simulate(options=pneusim.SolverOptions(rtol=1e-4))\n"
+        "real = outputs.write_json\n"
+        "def dying(*a):\n"
+        "    real(*a)\n"
+        "    os.kill(os.getpid(), signal.SIGKILL)\n"
+        "outputs.write_json = dying\n"
+        "outputs.write_outputs(r, 'out')\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                          timeout=300)
+    assert proc.returncode == -9
+    assert not (tmp_path / "out").exists()
+    # the next run is not hindered by what the killed one left (a hidden folder)
+    assert main(["run", "--out", str(tmp_path / "out"), "--set", "solver.rtol=1e-4"]) == 0
+    assert (tmp_path / "out" / "summary.json").exists()

@@ -1,23 +1,27 @@
 """Outputs: the files of a run or a comparison, written atomically.
 
-Each file goes to a temporary name in its target folder and is renamed into place only once
-every file is complete (:func:`write_files`), so an interrupted or failed write leaves no
-half-written file under a final name.
+The files of a command go into a new hidden folder beside the target, which replaces the
+target only once every file is complete (:func:`write_files`): an interrupted or failed
+write leaves the previous results as they were, and several writers at once leave one
+writer's complete set, never a mixture.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
 import secrets
+import shutil
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from . import __version__
 from .analysis import Result
 from .errors import InputError
 from .model.layout import COLUMNS
@@ -70,6 +74,7 @@ def check_output_dir(out_dir: str | os.PathLike[str]) -> None:
         except OSError as exc:
             what = exc.strerror or str(exc)
             raise InputError(f"--out {_short(os.fspath(out_dir))}: {what.lower()}") from None
+    _replaceable(path, RESULT_NAMES)
 
 
 def _short(text: str) -> str:
@@ -88,40 +93,95 @@ def _make_dirs(path: Path, made: list[Path]) -> None:
         made.append(d)
 
 
+MARKER = ".pneusim-results"
+"""A file in every folder of results: such a folder may be replaced by the next results."""
+RESULT_NAMES = {"timeseries.csv", "summary.json", "run.png", "compare.png", "plain",
+                "bridging", "trade_off.csv", "trade_off.png", "frontier.csv"}
+"""Every name the commands write into a folder of results."""
+
+
+def _replaceable(out: Path, names: set[str]) -> None:
+    """Refuse to replace ``out`` when it holds anything but results (or is where we are)."""
+    try:
+        here = Path.cwd().resolve()
+    except OSError:
+        here = None
+    target = out.resolve()
+    if here is not None and (target == here or target in here.parents):
+        raise InputError(f"--out {out}: is the folder this command runs in (or holds it); "
+                         "give a folder of its own for the results")
+    if not out.is_dir():
+        return
+    entries = {p.name for p in out.iterdir()}
+    foreign = sorted(entries - names - {MARKER})
+    if foreign and MARKER not in entries:
+        shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+        raise InputError(f"--out {out}: holds files that are not results of pneusim "
+                         f"({shown}); give an empty or a new folder")
+
+
+def _swap_into_place(tmp: Path, out: Path) -> None:
+    """Rename the complete folder ``tmp`` to ``out``, moving a previous ``out`` aside.
+
+    Each rename is atomic, so ``out`` always holds one complete set of results: the
+    previous one or this one (with several writers at once, the last one's).
+    """
+    trash: list[Path] = []
+    try:
+        for _attempt in range(1000):
+            try:
+                os.rename(tmp, out)
+                return
+            except OSError as exc:
+                if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                    raise
+            old = out.with_name(f".{out.name}.{secrets.token_hex(4)}.old")
+            try:
+                os.rename(out, old)
+            except FileNotFoundError:  # another writer moved it aside first
+                continue
+            trash.append(old)
+        raise OSError(f"{out}: other writers kept replacing it; the results stay in {tmp}")
+    finally:
+        for old in trash:
+            shutil.rmtree(old, ignore_errors=True)
+
+
 def write_files(
     out_dir: str | os.PathLike[str], writers: Mapping[str, Callable[[Path], None]]
 ) -> list[Path]:
-    """Write files into ``out_dir`` atomically; return the paths written.
+    """Write a folder of results atomically; return the paths written.
 
     ``writers`` maps a path relative to ``out_dir`` to a function that writes that file to
-    the path it is given.
-
-    Every file is first written under a temporary name beside its target; only when all are
-    complete are they renamed into place (``os.replace``). On any exception, or an
-    interrupt, the temporaries and any directories made here are removed, so that no
-    half-written file remains, and the exception goes on.
+    the path it is given. Every file is written into a new hidden folder beside
+    ``out_dir``; only when all are complete does that folder replace ``out_dir`` (which
+    then holds exactly these files and the marker :data:`MARKER`). On any exception, or an
+    interrupt, the new folder and any parent folders made here are removed, ``out_dir`` is
+    left as it was, and the exception goes on. A folder that holds other files than results
+    is refused (:class:`InputError`), never replaced.
     """
     out = Path(out_dir)
+    if out.name in ("", ".", ".."):
+        out = out.resolve()
+    _replaceable(out, {Path(rel).parts[0] for rel in writers})
     made: list[Path] = []
-    temps: list[tuple[Path, Path]] = []
+    _make_dirs(out.parent, made)
+    tmp = out.with_name(f".{out.name}.{secrets.token_hex(4)}.tmp")
     try:
+        tmp.mkdir()
         for rel, write in writers.items():
-            target = out / rel
-            _make_dirs(target.parent, made)
-            tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
-            temps.append((tmp, target))
-            write(tmp)
-        for tmp, target in temps:
-            os.replace(tmp, target)
+            target = tmp / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            write(target)
+        (tmp / MARKER).write_text(f"results of pneusim {__version__}\n", encoding="utf-8")
+        _swap_into_place(tmp, out)
     except BaseException:
-        for tmp, _ in temps:
-            with contextlib.suppress(OSError):
-                tmp.unlink(missing_ok=True)
+        shutil.rmtree(tmp, ignore_errors=True)
         for d in reversed(made):
             with contextlib.suppress(OSError):
                 d.rmdir()
         raise
-    return [target for _, target in temps]
+    return [out / rel for rel in writers]
 
 
 def write_outputs(
