@@ -119,7 +119,8 @@ def test_an_interrupted_batch_stops_its_workers_promptly(tmp_path):
 def test_a_run_that_outlasts_its_budget_ends_with_a_diagnosis(engine):
     options = pneusim.SolverOptions(engine=engine, dt_out=0.05, max_seconds=0.5)
     system = pneusim.System().with_overrides({"tube.segments": 16})
-    pneusim.simulate(system, pneusim.reference_task(), pneusim.SolverOptions(engine=engine))
+    if engine == "compiled":  # load the engine first: the budget is for integrating
+        pneusim.simulate(pneusim.System(), pneusim.reference_task())
     t0 = time.monotonic()
     with pytest.raises(pneusim.SimulationError) as info:
         pneusim.simulate(system, _long_task(), options)

@@ -112,6 +112,7 @@ class Case:
     duration: float
     locked: bool = False
     engine: str = "compiled"
+    max_seconds: float = 600.0
 
     def system(self) -> pneusim.System:
         return pneusim.System().with_overrides(self.overrides)
@@ -130,7 +131,8 @@ class Case:
         return Scenario("property", (step,), Initial(**self.initial), locked=self.locked)
 
     def options(self, max_steps: int = MAX_STEPS) -> SolverOptions:
-        return SolverOptions(engine=self.engine, max_steps=max_steps)
+        return SolverOptions(engine=self.engine, max_steps=max_steps,
+                             max_seconds=self.max_seconds)
 
     def hits_known_bug_1(self) -> bool:
         """Whether the piston starts on a stop inside the stick band (known bug 1)."""
@@ -590,7 +592,8 @@ def describe(case: Case) -> str:
     """The case as Python source, to reproduce a finding."""
     return (f"Case(overrides={case.overrides!r}, initial={case.initial!r}, kind={case.kind!r}, "
             f"valve={case.valve!r}, bridge={case.bridge!r}, duration={case.duration!r}, "
-            f"locked={case.locked!r}, engine={case.engine!r})")
+            f"locked={case.locked!r}, engine={case.engine!r}, "
+            f"max_seconds={case.max_seconds!r})")
 
 
 # --- the tests -------------------------------------------------------------------------
@@ -818,3 +821,56 @@ def test_a_case_is_reproducible_from_its_description():
     case = draw_case(RandomDraw(random.Random(5)))
     again = eval(describe(case), {"Case": Case})  # noqa: S307 - our own text
     assert again == case
+
+
+# --- the extreme corners of the documented ranges --------------------------------------
+
+CORNER_BUDGET = 20.0
+"""The wall-clock budget of one corner run (``solver.max_seconds``)."""
+CORNER_SECONDS = 40.0
+"""Wall-clock bound of one corner run: it ends within it with a result or a diagnosis
+(its budget, and the time to build its result)."""
+
+
+@st.composite
+def corner_cases(draw: Callable[[st.SearchStrategy], Any], engine: str = "compiled") -> Case:
+    """A case at the edges of the ranges: every dimension at one of its extremes."""
+    pick = lambda options: draw(st.sampled_from(options))  # noqa: E731
+    Ps = pick((1.02 * PA, 7e5, 2e6))  # from barely above ambient to 20 bar
+    D = pick((0.010, 0.100))
+    L = pick((0.010, 1.0))
+    tube = pick(((0.0, 2), (0.01, 2), (0.064, 64), (50.0, 2), (50.0, 64)))
+    F_max = max_force(Ps, D)
+    ov: dict[str, Any] = {
+        "supply.Ps": Ps,
+        "cylinder.D": D,
+        "cylinder.d": pick((0.0, 0.7 * D)),
+        "cylinder.L": L,
+        "cylinder.V01": pick((1e-9, 1e-3)),
+        "cylinder.V02": pick((1e-9, 1e-3)),
+        "load.M_L": pick((0.0, 1000.0)),
+        "load.F_L": pick((0.0, 2.0 * F_max)),  # none, or more than the cylinder can move
+        "friction.F_stick": pick((0.0, 40.0)),
+        "friction.F_slip": 0.0,
+        "friction.beta": pick((0.0, 30.0)),
+        "chamber.model": pick(MODELS),
+        "tube.L_t": tube[0],
+        "tube.segments": tube[1],
+        "tube.D_t": pick((1e-3, 0.02)),
+        "valve.n_h": pick((1, 24)),
+        "bridge.D_b": pick((0.0, 0.01)),
+    }
+    kind = pick(("extend", "retract", "bridge", "closed"))
+    valve, bridge = {"extend": (1.0, False), "retract": (-1.0, False), "bridge": (0.0, True),
+                     "closed": (0.0, False)}[kind]
+    x0 = "retracted" if kind != "retract" else "extended"
+    initial = {"x": x0, "P1": pick(("ambient", "supply")), "P2": pick(("ambient", "supply"))}
+    return Case(ov, initial, kind, valve, bridge, 0.2, False, engine, CORNER_BUDGET)
+
+
+@settings(CI, max_examples=14, phases=NO_SHRINK)
+@given(case=corner_cases())
+def test_the_extreme_corners_end_in_bounded_time_with_a_result_or_a_diagnosis(worker, case):
+    outcome = worker.run(case, max_steps=2_000_000, seconds=CORNER_SECONDS + 30.0)
+    assert_clean(case, outcome)
+    assert outcome.seconds < CORNER_SECONDS, f"{outcome.seconds:.1f} s\n{describe(case)}"

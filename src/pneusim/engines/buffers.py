@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import assembly
-from ..model.layout import ND, NO, NY
+from ..model.layout import ND, NO, NY, keep_chambers_between
 from .cache import compiled
 from .tr_bdf2 import hermite
 
@@ -89,7 +89,9 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
     while n_out * dt_out <= t_b:
         tg = n_out * dt_out
         if tg > t:
-            hermite((tg - t) / h, h, y, f0, y1, f1, yp)
+            s = (tg - t) / h
+            hermite(s, h, y, f0, y1, f1, yp)
+            keep_chambers_between(s, y, y1, yp)
             rec, nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, dy, out)
         n_out += 1
     return rec, nrec, n_out

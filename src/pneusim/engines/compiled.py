@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model import assembly, friction
-from ..model.layout import N_DYN, ND, NO, NY, STATE_OK, state_problem
+from ..model.layout import N_DYN, ND, NO, NY, STATE_OK, keep_chambers_between, state_problem
 from . import rules, tr_bdf2
 from .buffers import record, record_span, store_waves
 from .cache import compiled, ready, recovering
@@ -343,6 +343,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
                 # --- event handling: end the step at the switch, make it, restart ---
                 te = t + s_best * h
                 tr_bdf2.hermite(s_best, h, y, f0, y1, f1, ye)
+                if state_problem(ye) != OK:
+                    keep_chambers_between(s_best, y, y1, ye)
                 status = state_problem(ye)
                 if status != OK:
                     sv[S_TFAIL] = te

@@ -175,6 +175,27 @@ def keep_resting_positions(out: np.ndarray, y0: np.ndarray, f0: np.ndarray,
         out[I_XS] = y0[I_XS]
 
 
+@jitable
+def keep_chambers_between(s: float, y0: np.ndarray, y1: np.ndarray, out: np.ndarray) -> None:
+    """Where an interpolant takes a chamber outside its end values: linear instead.
+
+    ``out`` lies at fraction ``s`` of a step from state ``y0`` to ``y1``. A cubic through
+    the slopes of a stiff decay (a chamber of 1 mm^3 emptied through a wide bridge within
+    nanoseconds) can swing far past both ends, to negative air; then the air, energies and
+    flow integrals (the states from :data:`I_M1` on) are interpolated linearly, which
+    keeps their balance exact, and the bodies stay cubic. For recorded rows, and for a
+    switch point where the cubic is no possible state; events are located on the cubic
+    itself, whose accuracy they need.
+    """
+    over = False
+    for i in (I_M1, I_U1, I_M2, I_U2):
+        if out[i] < min(y0[i], y1[i]) or out[i] > max(y0[i], y1[i]):
+            over = True
+    if over:
+        for i in range(I_M1, y0.size):
+            out[i] = y0[i] + s * (y1[i] - y0[i])
+
+
 # --- figures read from a state -------------------------------------------------------
 
 def describe_state(y: np.ndarray) -> str:
