@@ -10,8 +10,10 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -176,16 +178,24 @@ def _run(install: Path, out: Path, SCIPY: str = "", **env: str) -> tuple[dict, s
     return json.loads((out / "summary.json").read_text()), proc.stderr
 
 
-def _batch(install: Path, **env: str) -> str:
-    """Two variants of the reference task in a batch (no time series); its stderr."""
+BATCH = ("from pneusim.batch import run_batch; "
+         "t = run_batch([{}, {'load.M_L': 3.0}]).summary; "
+         "assert (t.status == 'ok').all(), t.status; "
+         "print(repr(list(t.supply_air_kg)))")
+"""Two variants of the reference task in a batch (no time series kept)."""
+
+
+def _batch_process(install: Path, **env: str) -> subprocess.Popen:
     e = dict(os.environ, PYTHONPATH=str(install), **env)
-    code = ("from pneusim.batch import run_batch; "
-            "t = run_batch([{}, {'load.M_L': 3.0}]).summary; "
-            "assert (t.status == 'ok').all(), t.status")
-    proc = subprocess.run([sys.executable, "-c", code], env=e, capture_output=True, text=True,
-                          timeout=600, cwd=install)
-    assert proc.returncode == 0, proc.stderr
-    return proc.stderr
+    return subprocess.Popen([sys.executable, "-c", BATCH], env=e, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=install)
+
+
+def _batch(install: Path, **env: str) -> str:
+    """The batch in a process of its own; its stderr."""
+    out, err = _batch_process(install, **env).communicate(timeout=600)
+    assert out, err
+    return err
 
 
 @pytest.mark.slow
@@ -196,14 +206,31 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
     blocker.write_text("x")
     unwritable = {"PNEUSIM_CACHE_DIR": str(blocker / "cache"), "TMPDIR": str(tmp_path)}
     a, b = _install(tmp_path / "a"), _install(tmp_path / "b")
-    # A batch keeps no time series: the recorder is not compiled, and not announced.
-    err = _batch(a, **cache)
-    assert NOTICE in err
+    # Four processes at once on the empty cache, one of them killed while it compiles: the
+    # three others finish with the same figures, and the next process loads what they
+    # left, silently (a batch keeps no time series: the recorder is neither compiled nor
+    # announced).
+    procs = [_batch_process(a, **cache) for _ in range(4)]
+    time.sleep(5.0)
+    procs[0].send_signal(signal.SIGKILL)
+    results = [p.communicate(timeout=900) for p in procs]
+    assert procs[0].returncode == -signal.SIGKILL
+    figures = {out for out, _ in results[1:]}
+    assert len(figures) == 1 and all(NOTICE in err for _, err in results[1:])
     assert _batch(a, **cache) == ""
     sa, err = _run(a, tmp_path / "oa", **cache)
     assert NOTICE in err  # now the recorder compiles
     _, err = _run(a, tmp_path / "oa2", **cache)
     assert err == ""  # loaded, and nothing said
+    # B is killed while it compiles; the next run compiles again, and says so.
+    killed = subprocess.Popen([sys.executable, "-m", "pneusim", "run", "--out",
+                               str(tmp_path / "killed")], cwd=b,
+                              env=dict(os.environ, PYTHONPATH=str(b), **unwritable),
+                              stderr=subprocess.PIPE, stdout=subprocess.PIPE)
+    time.sleep(5.0)
+    killed.kill()
+    killed.communicate(timeout=60)
+    assert not (tmp_path / "killed").exists()
     sb, err = _run(b, tmp_path / "ob", **unwritable)
     assert "cannot be written" in err and NOTICE in err  # another path: a compile of its own
     _, err = _run(b, tmp_path / "ob2", **unwritable)
