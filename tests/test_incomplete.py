@@ -114,3 +114,51 @@ def test_the_optimiser_refuses_a_baseline_that_does_not_complete():
     system = pneusim.System().with_overrides({"supply.Ps": 1.2e5})
     with pytest.raises(pneusim.ScenarioError, match="without bridging did not complete"):
         optimise.optimise_switch(2.0, system, options=RTOL)
+
+
+# --- the optimiser says when its answer is not the optimum ---------------------------------
+
+def _optimise(tmp_path, *args) -> tuple[int, dict, str, str]:
+    out = tmp_path / "opt"
+    rc, stdout, stderr = _cli(["optimise", *args, "--out", str(out), "--set",
+                               "solver.rtol=1e-4"])
+    summary = json.loads((out / "summary.json").read_text()) if out.exists() else {}
+    return rc, summary, stdout, stderr
+
+
+def test_a_search_stopped_by_its_time_budget_says_so_everywhere(tmp_path):
+    import time
+
+    t0 = time.monotonic()
+    rc, s, stdout, stderr = _optimise(tmp_path, "--limit", "1.45", "--max-seconds", "0.01",
+                                      "--richer", "64")
+    assert time.monotonic() - t0 < 15.0
+    assert rc == 0
+    assert s["answer"] == "best found so far" and s["search_complete"] is False
+    assert "budget of 0.01 s was spent" in s["search_cut_short"]
+    assert s["richer_cut_short"] is not None  # the richer family ran on what was left, if any
+    assert "best found so far within" in stdout and "SEARCH CUT SHORT" in stdout
+    assert "the search was cut short" in stderr
+
+
+def test_a_search_stopped_by_its_run_budget_says_so(tmp_path):
+    rc, s, stdout, _ = _optimise(tmp_path, "--limit", "1.45", "--grid", "5", "--max-runs",
+                                 "5")
+    assert rc == 0 and s["answer"] == "best found so far"
+    assert s["search_cut_short"] == "the budget of 5 runs was spent"
+    assert s["runs"] == 5
+
+
+def test_a_search_that_finished_gives_the_optimum(tmp_path):
+    rc, s, stdout, _ = _optimise(tmp_path, "--limit", "1.45")
+    assert rc == 0 and s["answer"] == "optimum" and s["search_complete"] is True
+    assert s["search_cut_short"] is None and s["infeasible"] is None
+    assert "SEARCH CUT SHORT" not in stdout
+
+
+def test_a_limit_below_even_the_cycle_without_bridging_is_infeasible(tmp_path):
+    rc, s, stdout, _ = _optimise(tmp_path, "--limit", "1.0")
+    assert rc == 3
+    assert s["answer"] == "none" and s["best"] is None
+    assert "even the cycle without bridging takes 1.32" in s["infeasible"]
+    assert stdout.splitlines()[1].startswith("INFEASIBLE: even the cycle without bridging")

@@ -17,8 +17,9 @@ Parameters are applied in layers: those a scenario file carries, then ``--params
 ``--set``; each layer is checked on the system the earlier ones made.
 
 Exit codes: 0 success; 1 the results could not be written; 2 bad input (a file, a value,
-a scenario, a usage error) or a simulation that failed; 130 interrupted (Ctrl-C); 143
-terminated (SIGTERM). An error is one
+a scenario, a usage error) or a simulation that failed; 3 ``optimise`` found no point
+within the limit (its outputs are written); 130 interrupted (Ctrl-C); 143 terminated
+(SIGTERM). An error is one
 line on stderr, ``pneusim: error: ...``. Input is checked and the simulation run before
 anything is written, and writing is atomic, so a failed or interrupted command leaves no
 output files behind.
@@ -252,10 +253,15 @@ def cmd_optimise(args: argparse.Namespace) -> int:
                                       max_seconds=args.max_seconds, options=options)
     rich = None
     if args.richer:
-        rich = optimise.frontier(system, args.richer, options=options)
+        rich = optimise.frontier(system, args.richer, options=options,
+                                 max_seconds=max(0.0, args.max_seconds - result.seconds))
+    answer = "none" if result.best is None else (
+        "best found so far" if result.cut_short else "optimum")
     summary: dict[str, Any] = {
         "metric": metric, "limit_s": args.limit, "runs": result.runs,
-        "seconds": result.seconds, "best": result.best,
+        "seconds": result.seconds, "answer": answer,
+        "search_complete": result.cut_short is None, "search_cut_short": result.cut_short,
+        "infeasible": result.infeasible, "best": result.best,
         "baseline": {k: result.baseline[k] for k in
                      ("cycle_time_s", "extension_time_s", "retraction_time_s",
                       "supply_air_kg", "supply_air_nl")},
@@ -265,12 +271,14 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         fe = ok[ok[metric] <= args.limit]
         summary["richer_best"] = dict(fe.loc[fe["saving_percent"].idxmax()]) if len(fe) \
             else None
+        summary["richer_cut_short"] = rich.attrs.get("cut_short")
     writers: dict[str, Any] = {
         "trade_off.csv": lambda p: result.curve.to_csv(p, index=False, float_format="%.8g"),
         "summary.json": lambda p: outputs.write_json(summary, p),
         "trade_off.png": lambda p: plots.plot_trade_off(result.curve, p, limit=args.limit,
                                                        best=result.best, rich=rich,
-                                                       metric=metric),
+                                                       metric=metric,
+                                                       cut_short=result.cut_short),
     }
     if rich is not None:
         writers["frontier.csv"] = lambda p: rich.to_csv(p, index=False, float_format="%.8g")
@@ -283,21 +291,27 @@ def cmd_optimise(args: argparse.Namespace) -> int:
     print(f"without bridging: {metric.replace('_s', '').replace('_', ' ')} "
           f"{b[metric]:.3f} s, supply air {b['supply_air_nl']:.3f} NL per cycle")
     if result.best is None:
-        print(f"no {base.rule} switch point meets {metric} <= {args.limit:g} s "
-              f"({result.runs} runs)")
+        print(f"INFEASIBLE: {result.infeasible} ({result.runs} runs)")
     else:
         best = result.best
-        print(f"best within {metric} <= {args.limit:g} s: {best['label']}: "
+        what = "best found so far" if result.cut_short else "best"
+        print(f"{what} within {metric} <= {args.limit:g} s: {best['label']}: "
               f"{best[metric]:.3f} s, saving {best['saving_percent']:.1f} % "
               f"({best['supply_air_nl']:.3f} NL per cycle), {result.runs} runs in "
               f"{result.seconds:.1f} s")
+    if result.cut_short:
+        print(f"  SEARCH CUT SHORT: {result.cut_short}; not necessarily the optimum (raise "
+              "--max-runs or --max-seconds)")
+        _warn(f"the search was cut short: {result.cut_short}")
     if rich is not None:
         rb = summary["richer_best"]
         if rb is not None:
             print(f"richer family ({len(rich)} strategies): best within the limit: "
                   f"{rb['label']}: {rb[metric]:.3f} s, saving {rb['saving_percent']:.1f} %")
+        if summary["richer_cut_short"]:
+            print(f"  RICHER FAMILY CUT SHORT: {summary['richer_cut_short']}")
     print(f"wrote {', '.join(str(p) for p in written)}")
-    return 0
+    return 3 if result.best is None else 0
 
 
 def _fmt_default(value: Any) -> str:

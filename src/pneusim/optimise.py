@@ -21,6 +21,7 @@ the saving of each point is against the same cycle without bridging.
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, replace
 from typing import Any
@@ -119,6 +120,11 @@ class Optimum:
     metric: str
     runs: int
     seconds: float
+    cut_short: str | None = None
+    """Why the search stopped before it finished (its budget of runs or seconds), so that
+    ``best`` is the best point found so far rather than the optimum; None: it finished."""
+    infeasible: str | None = None
+    """Why no point meets the limit (None when one does)."""
 
 
 def optimise_switch(limit: float, system: System | None = None, base: Strategy | None = None,
@@ -155,14 +161,23 @@ def optimise_switch(limit: float, system: System | None = None, base: Strategy |
     t0 = time.perf_counter()
     baseline = baseline_run(system, options, base.dwell)
     done: dict[float, dict[str, Any]] = {}
+    stops: list[str] = []
+
+    def remaining() -> float:
+        return max_seconds - (time.perf_counter() - t0)
 
     def run(values: list[float]) -> None:
         new = [v for v in values if v not in done]
         if not new:
             return
-        rows = _points([replace(base, switch=v) for v in new], system, options, baseline,
+        # No run may outlast what is left of the search's budget.
+        opts = replace(options, max_seconds=max(0.05, min(options.max_seconds, remaining())))
+        rows = _points([replace(base, switch=v) for v in new], system, opts, baseline,
                        workers)
         for v, (_, row) in zip(new, rows.iterrows(), strict=True):
+            if "wall-clock budget" in str(row.get("incomplete_reasons", "")):
+                stops.append(f"a run at switch {v:g} outlasted the {max_seconds:g} s budget")
+                continue
             done[v] = dict(row)
 
     def feasible(row: dict[str, Any]) -> bool:
@@ -170,7 +185,13 @@ def optimise_switch(limit: float, system: System | None = None, base: Strategy |
             and np.isfinite(row[metric]) and row[metric] <= limit
 
     def budget() -> bool:
-        return len(done) < max_runs and time.perf_counter() - t0 < max_seconds
+        if len(done) >= max_runs:
+            stops.append(f"the budget of {max_runs} runs was spent")
+            return False
+        if remaining() <= 0.0:
+            stops.append(f"the budget of {max_seconds:g} s was spent")
+            return False
+        return True
 
     class _BudgetSpentError(Exception):
         pass
@@ -183,7 +204,14 @@ def optimise_switch(limit: float, system: System | None = None, base: Strategy |
         row = done[v]
         return (row[metric] - limit) if row["completed"] else math.inf
 
-    run([float(v) for v in np.linspace(lo, hi, n_grid)])
+    grid_points = [float(v) for v in np.linspace(lo, hi, n_grid)]
+    chunk = max(1, workers or os.cpu_count() or 1)
+    for i in range(0, len(grid_points), chunk):
+        if i and remaining() <= 0.0:
+            stops.append(f"the budget of {max_seconds:g} s was spent on the first grid "
+                         f"({i} of {n_grid} points run)")
+            break
+        run(grid_points[i:i + chunk])
     # Refine every crossing of the limit between neighbouring grid points.
     grid = sorted(done)
     for a, b in zip(grid[:-1], grid[1:], strict=True):
@@ -200,25 +228,38 @@ def optimise_switch(limit: float, system: System | None = None, base: Strategy |
     # A bounded local search around the best feasible point, if it is interior.
     pts = sorted(done)
     ok = [v for v in pts if feasible(done[v])]
-    if ok and budget():
+    interior = False
+    if ok:
         v_best = max(ok, key=lambda v: done[v]["saving_percent"])
         i = pts.index(v_best)
-        if 0 < i < len(pts) - 1 and feasible(done[pts[i - 1]]) and feasible(done[pts[i + 1]]):
-            def neg(v: float) -> float:
-                g = excess(v)
-                return -done[v]["saving_percent"] + (1e3 * g if g > 0 else 0.0)
-            try:
-                optimize.minimize_scalar(neg, bounds=(pts[i - 1], pts[i + 1]),
-                                         method="bounded",
-                                         options={"xatol": xtol, "maxiter": 20})
-            except _BudgetSpentError:
-                pass
+        interior = 0 < i < len(pts) - 1 and feasible(done[pts[i - 1]]) \
+            and feasible(done[pts[i + 1]])
+    if interior and budget():
+        def neg(v: float) -> float:
+            g = excess(v)
+            return -done[v]["saving_percent"] + (1e3 * g if g > 0 else 0.0)
+        try:
+            optimize.minimize_scalar(neg, bounds=(pts[i - 1], pts[i + 1]), method="bounded",
+                                     options={"xatol": xtol, "maxiter": 20})
+        except _BudgetSpentError:
+            pass
     curve = pd.DataFrame([done[v] for v in sorted(done)])
-    curve["feasible"] = [feasible(done[v]) for v in sorted(done)]
-    fe = curve[curve["feasible"]]
+    if len(curve):
+        curve["feasible"] = [feasible(done[v]) for v in sorted(done)]
+        fe = curve[curve["feasible"]]
+    else:
+        fe = curve
     best = dict(fe.loc[fe["saving_percent"].idxmax()]) if len(fe) else None
+    infeasible = None
+    if best is None:
+        b = baseline.get(metric)
+        if b is not None and b > limit:
+            infeasible = (f"even the cycle without bridging takes {b:.3f} s, more than the "
+                          f"limit of {limit:g} s; bridging only lengthens it")
+        else:
+            infeasible = (f"no {base.rule} switch point run meets {metric} <= {limit:g} s")
     return Optimum(best, curve, baseline, float(limit), metric, len(done),
-                   time.perf_counter() - t0)
+                   time.perf_counter() - t0, stops[0] if stops else None, infeasible)
 
 
 def _check_count(name: str, value: object, least: int, most: int = 100_000) -> None:
@@ -247,12 +288,15 @@ def frontier(system: System | None = None, n_per_rule: int = 32, *,
              valve_during: tuple[float, float] = (0.0, 0.3),
              valve_after: tuple[float, float] = (0.5, 1.0),
              retract_bridge: tuple[float, float] = (0.0, 0.15), seed: int = 0,
-             options: SolverOptions | None = None, workers: int | None = None) -> pd.DataFrame:
+             options: SolverOptions | None = None, workers: int | None = None,
+             max_seconds: float | None = None) -> pd.DataFrame:
     """Sample the richer family of strategies; every point with its ``pareto`` flag.
 
     For each rule, ``n_per_rule`` points of a scrambled Sobol sequence over (switch value,
     valve during, valve after, bridging time before the retraction) within the given
-    ranges; a fixed ``seed`` makes the sample repeatable.
+    ranges; a fixed ``seed`` makes the sample repeatable. With ``max_seconds`` the sample
+    stops when that time is spent; ``points.attrs["cut_short"]`` then says after how many
+    (None when every point ran).
     """
     from scipy.stats import qmc
 
@@ -274,7 +318,23 @@ def frontier(system: System | None = None, n_per_rule: int = 32, *,
                 valve_during=valve_during[0] + b * (valve_during[1] - valve_during[0]),
                 valve_after=valve_after[0] + c * (valve_after[1] - valve_after[0]),
                 retract_bridge=retract_bridge[0] + d * (retract_bridge[1] - retract_bridge[0])))
-    points = _points(strategies, system, options, baseline, workers)
+    t0 = time.perf_counter()
+    chunk = 4 * max(1, workers or os.cpu_count() or 1)
+    parts = []
+    cut_short = None
+    for i in range(0, len(strategies), chunk):
+        left = None if max_seconds is None else max_seconds - (time.perf_counter() - t0)
+        if left is not None and left <= 0.0:
+            cut_short = (f"the budget of {max_seconds:g} s was spent after {i} of "
+                         f"{len(strategies)} strategies")
+            break
+        opts = options if left is None else replace(
+            options, max_seconds=max(0.05, min(options.max_seconds, left)))
+        parts.append(_points(strategies[i:i + chunk], system, opts, baseline, workers))
+    points = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(
+        columns=["rule", "switch", "completed", "saving_percent", "label", "cycle_time_s",
+                 "extension_time_s", "retraction_time_s"])
+    points.attrs["cut_short"] = cut_short
     ok = points["completed"].astype(bool)
     mask = np.zeros(len(points), dtype=bool)
     mask[np.nonzero(ok.to_numpy())[0]] = pareto(points[ok])

@@ -229,7 +229,7 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
 
 def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | None = None,
                    best: dict[str, Any] | None = None, rich: Any = None,
-                   metric: str = "cycle_time_s") -> None:
+                   metric: str = "cycle_time_s", cut_short: str | None = None) -> None:
     """Plot air saved [%] against time [s] over the switch point, to a PNG at ``path``.
 
     ``curve`` is a table of :func:`pneusim.optimise.trade_off` (or the ``curve`` of an
@@ -240,7 +240,8 @@ def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | N
     """
     fig = _figure(8.5, 5.5)
     ax = fig.add_subplot()
-    ok = curve[curve["completed"].astype(bool)].sort_values("switch")
+    ok = curve[curve["completed"].astype(bool)].sort_values("switch") \
+        if "completed" in curve else curve
     if rich is not None:
         rr = rich[rich["completed"].astype(bool)]
         ax.scatter(rr[metric], rr["saving_percent"], s=9, color="0.65",
@@ -281,5 +282,10 @@ def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | N
     ax.set_ylabel("supply air saved [%]")
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower right", fontsize=8)
-    ax.set_title("air saved against time, over the bridging switch point")
+    if cut_short:
+        ax.set_title(f"air saved against time, over the bridging switch point\nSEARCH CUT "
+                     f"SHORT ({cut_short}): the star is the best found so far",
+                     color="tab:red", fontsize=9)
+    else:
+        ax.set_title("air saved against time, over the bridging switch point")
     _save(fig, path)
