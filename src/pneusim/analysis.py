@@ -258,6 +258,16 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
     }
 
 
+def describe_system(system: System) -> str:
+    """A one-line description of a system for titles: cylinder, load, supply, tubes."""
+    c, t = system.cylinder, system.tube
+    tube = (f"tubes {t.L_t:.3g} m x {1e3 * t.D_t:.3g} mm" if t.L_t > 0
+            else "valve on the cylinder")
+    return (f"cylinder {1e3 * c.D:.3g}/{1e3 * c.d:.3g} x {1e3 * c.L:.3g} mm, load "
+            f"{system.load.M_L:.3g} kg, supply {system.supply.Ps / 1e5:.3g} bar abs, {tube}, "
+            f"{system.chamber.model} chambers")
+
+
 def saving_figures(plain: dict[str, Any], bridging: dict[str, Any]) -> dict[str, Any]:
     """``saving_kg``, ``saving_nl`` and ``saving_percent`` of supply air between two summaries.
 

@@ -164,7 +164,7 @@ def _print_compare(plain: analysis.Result, bridging: analysis.Result,
     else:
         print(
             f"saving: {summary['saving_percent']:.1f} % of supply air "
-            f"({1e3 * summary['saving_kg']:.4g} g = {summary['saving_nl']:.4g} NL per cycle)"
+            f"({1e3 * summary['saving_kg']:.4g} g = {summary['saving_nl']:.4g} NL over the run)"
         )
     _report_incomplete(sp, "plain run: ")
     _report_incomplete(sb, "bridging run: ")
@@ -278,7 +278,9 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         "trade_off.png": lambda p: plots.plot_trade_off(result.curve, p, limit=args.limit,
                                                        best=result.best, rich=rich,
                                                        metric=metric,
-                                                       cut_short=result.cut_short),
+                                                       cut_short=result.cut_short,
+                                                       baseline=result.baseline,
+                                                       system=system),
     }
     if rich is not None:
         writers["frontier.csv"] = lambda p: rich.to_csv(p, index=False, float_format="%.8g")
@@ -289,7 +291,8 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         return 1
     b = result.baseline
     print(f"without bridging: {metric.replace('_s', '').replace('_', ' ')} "
-          f"{b[metric]:.3f} s, supply air {b['supply_air_nl']:.3f} NL per cycle")
+          f"{b[metric]:.3f} s, supply air {b['supply_air_nl']:.3f} NL per cycle "
+          f"({analysis.describe_system(system)})")
     if result.best is None:
         print(f"INFEASIBLE: {result.infeasible} ({result.runs} runs)")
     else:

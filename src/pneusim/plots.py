@@ -17,7 +17,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from .analysis import Result, normal_litres, saving_figures
+from .analysis import Result, describe_system, normal_litres, saving_figures
+from .model import layout
 
 PLAIN_COLOR = "tab:blue"
 BRIDGING_COLOR = "tab:orange"
@@ -52,7 +53,8 @@ def bridge_intervals(result: Result) -> list[tuple[float, float]]:
     return spans
 
 
-def _shade_bridge(axes: list[Axes], result: Result, label: bool = True) -> None:
+def _shade_bridge(axes: list[Axes], result: Result, label: bool = True,
+                  text: str = "bridge open") -> None:
     """Shade the intervals with the bridge commanded open.
 
     One patch per axis, however many intervals there are.
@@ -65,7 +67,7 @@ def _shade_bridge(axes: list[Axes], result: Result, label: bool = True) -> None:
     for k, ax in enumerate(axes):
         ax.fill_between(t, 0.0, 1.0, where=on, step="post", transform=ax.get_xaxis_transform(),
                         color=BRIDGE_SHADE, alpha=0.12, lw=0,
-                        label="bridge open" if label and k == 0 else None)
+                        label=text if label and k == 0 else None)
 
 
 MAX_STEP_LABELS = 24
@@ -129,22 +131,38 @@ def plot_run(result: Result, path: str | os.PathLike[str]) -> None:
     for ax in axes:
         ax.grid(True, lw=0.3)
     s = result.summary
+    system_text = describe_system(result.system)
     if s["completed"]:
         fig.suptitle(f"{result.scenario.name}: supply air {s['supply_air_nl']:.3g} NL, "
-                     f"cycle time {s['cycle_time_s']:.3g} s")
+                     f"cycle time {s['cycle_time_s']:.3g} s\n{system_text}")
     else:
         fig.suptitle(f"{result.scenario.name}: NOT COMPLETED, {s['incomplete_reasons'][0]}\n"
-                     f"supply air {s['supply_air_nl']:.3g} NL in {s['duration_s']:.3g} s",
-                     color="tab:red")
+                     f"supply air {s['supply_air_nl']:.3g} NL in {s['duration_s']:.3g} s; "
+                     f"{system_text}", color="tab:red")
     _save(fig, path)
 
 
-def _stroke_air(summary: dict[str, Any], R: float) -> tuple[float, float, float]:
-    """Supply air of the extension stroke, the retraction stroke and the rest (NL)."""
-    ext = normal_litres(summary["supply_air_extension_kg"], R)
-    ret = normal_litres(summary["supply_air_retraction_kg"], R)
-    total = normal_litres(summary["supply_air_kg"], R)
-    return ext, ret, total - ext - ret
+def _half_cycle_air(result: Result) -> tuple[float, float, float]:
+    """Supply air (NL) of the extension half, the retraction half and before the strokes.
+
+    A half runs from its stroke's first step to the other stroke's first step (or the end
+    of the run): the chamber a stroke filled goes on filling to supply pressure after the
+    piston stops, in the dwell that follows, and that air is the stroke's (counted with the
+    dwell, a bridged extension would look almost free).
+    """
+    firsts: dict[str, Any] = {}
+    for rec in result.steps:
+        if rec.phase in ("extend", "retract"):
+            firsts.setdefault(rec.phase, rec)
+    starts = sorted(firsts.values(), key=lambda rec: rec.t_start)
+    marks = [rec.y_start for rec in starts] + [result.steps[-1].y_end]
+    air = {rec.phase: layout.supply_air(marks[i + 1]) - layout.supply_air(marks[i])
+           for i, rec in enumerate(starts)}
+    total = layout.supply_air(result.steps[-1].y_end) - layout.supply_air(
+        result.steps[0].y_start)
+    ext, ret = air.get("extend", 0.0), air.get("retract", 0.0)
+    R = result.system.gas.R
+    return normal_litres(ext, R), normal_litres(ret, R), normal_litres(total - ext - ret, R)
 
 
 def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) -> None:
@@ -152,8 +170,9 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
 
     Left, against time t [s]: position x [mm], pressures P1 and P2 [bar] and cumulative
     supply air m_sup [NL] of both runs, the bridging run's open-bridge phase shaded. Right:
-    supply air per cycle [NL] of each run as bars stacked by extension stroke, retraction
-    stroke and the rest (dwells), with the saving written on them.
+    supply air of each run [NL] as bars stacked by half-cycle (the extension with the dwell
+    after it, the retraction with its dwell, anything before), with the saving written on
+    them; the title names the system.
     """
     R = plain.system.gas.R
     fig = _figure(11.0, 8.5)
@@ -170,7 +189,7 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
         ax_p.plot(t, ts["P1"] / 1e5, color=color, label=f"P1 {label}")
         ax_p.plot(t, ts["P2"] / 1e5, color=color, ls="--", label=f"P2 {label}")
         ax_m.plot(t, normal_litres(ts["m_sup"].to_numpy(), R), color=color, label=label)
-    _shade_bridge([ax_x, ax_p, ax_m], bridging)
+    _shade_bridge([ax_x, ax_p, ax_m], bridging, text="bridge open (bridging run)")
     ax_x.set_ylabel("x [mm]")
     ax_p.set_ylabel("P1, P2 [bar abs]")
     ax_m.set_ylabel("m_sup [NL]")
@@ -190,9 +209,9 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
         ax_m.annotate(f"{nl:.3g} NL", xy=(t_end, nl), xytext=(-4, 4),
                       textcoords="offset points", ha="right", fontsize=8, color=color)
 
-    names = ("extension stroke", "retraction stroke", "dwells and rest")
+    names = ("extension and its dwell", "retraction and its dwell", "before the strokes")
     hatches = ("", "//", "..")
-    parts = np.array([_stroke_air(res.summary, R) for _, res, _ in runs])
+    parts = np.array([_half_cycle_air(res) for _, res, _ in runs])
     xpos = np.arange(len(runs))
     bottom = np.zeros(len(runs))
     for j, hatch in enumerate(hatches):
@@ -204,7 +223,7 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
         ax_bar.annotate(f"{nl:.3g} NL", xy=(xpos[i], max(bottom[i], nl)), xytext=(0, 3),
                         textcoords="offset points", ha="center", fontsize=9)
     ax_bar.set_xticks(xpos, [label for label, _, _ in runs])
-    ax_bar.set_ylabel("supply air per cycle [NL]")
+    ax_bar.set_ylabel("supply air of the run [NL]")
     ax_bar.set_ylim(0.0, 1.25 * max(max(totals), float(bottom.max()), 1e-12))
     saving = saving_figures(plain.summary, bridging.summary)
     if saving["saving_percent"] is None:
@@ -212,12 +231,12 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
                          color="tab:red")
     else:
         ax_bar.set_title(f"saving {saving['saving_percent']:.1f} %\n"
-                         f"({saving['saving_nl']:.3g} NL per cycle)", fontsize=11)
+                         f"({saving['saving_nl']:.3g} NL)", fontsize=11)
     keys = [Patch(facecolor="white", edgecolor="k", hatch=h, label=n)
             for n, h in zip(names, hatches, strict=True)]
     ax_bar.legend(handles=keys, loc="upper right", fontsize=7)
     title = (f"{plain.scenario.name} vs {bridging.scenario.name}: supply air with and "
-             "without bridging")
+             f"without bridging\n{describe_system(plain.system)}")
     late = [f"{label} run: {r}" for label, res, _ in runs
             for r in res.summary["incomplete_reasons"]]
     if late:
@@ -229,19 +248,25 @@ def plot_compare(plain: Result, bridging: Result, path: str | os.PathLike[str]) 
 
 def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | None = None,
                    best: dict[str, Any] | None = None, rich: Any = None,
-                   metric: str = "cycle_time_s", cut_short: str | None = None) -> None:
+                   metric: str = "cycle_time_s", cut_short: str | None = None,
+                   baseline: dict[str, Any] | None = None, system: Any = None) -> None:
     """Plot air saved [%] against time [s] over the switch point, to a PNG at ``path``.
 
     ``curve`` is a table of :func:`pneusim.optimise.trade_off` (or the ``curve`` of an
     optimisation): its points joined in order of switch value, each labelled with it. With
     ``limit`` the time limit is a vertical line and the infeasible side is shaded; ``best``
     marks the optimum; ``rich`` (a :func:`pneusim.optimise.frontier` table) adds the richer
-    family's points and its Pareto frontier beside the simple curve.
+    family's points and its Pareto frontier beside the simple curve, and marks its best
+    point within the limit where that saves more. The line is broken where a switch point
+    between two completed ones did not complete (a timeout): no trend is drawn across it.
+    ``baseline`` (the cycle without bridging) is the 0 % point; ``system`` is named in the
+    title.
     """
     fig = _figure(8.5, 5.5)
     ax = fig.add_subplot()
-    ok = curve[curve["completed"].astype(bool)].sort_values("switch") \
-        if "completed" in curve else curve
+    ordered = curve.sort_values("switch") if "switch" in curve else curve
+    done = ordered["completed"].astype(bool) if "completed" in ordered else None
+    ok = ordered[done] if done is not None else ordered
     if rich is not None:
         rr = rich[rich["completed"].astype(bool)]
         ax.scatter(rr[metric], rr["saving_percent"], s=9, color="0.65",
@@ -250,17 +275,29 @@ def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | N
         ax.step(front[metric], front["saving_percent"], where="post", color=BRIDGING_COLOR,
                 lw=1.8, label="richer family: frontier")
     rule = ok["rule"].iloc[0] if len(ok) else ""
-    ax.plot(ok[metric], ok["saving_percent"], "o-", color=PLAIN_COLOR, ms=4,
-            label=f"{rule} switch point")
+    if done is not None and len(ordered):
+        # NaN where a switch point did not complete: the line stops there.
+        xs = ordered[metric].where(done).to_numpy(dtype=float)
+        ys = ordered["saving_percent"].where(done).to_numpy(dtype=float)
+        ax.plot(xs, ys, "o-", color=PLAIN_COLOR, ms=4, label=f"{rule} switch point")
+        late = ordered[~done]
+        if len(late):
+            ax.plot([], [], "x", color="0.4", label=f"{len(late)} switch point(s) that did not "
+                    "complete (left out)")
+    if baseline is not None and baseline.get(metric) is not None:
+        ax.plot([baseline[metric]], [0.0], "s", ms=7, color="k",
+                label=f"no bridging: {baseline[metric]:.3f} s")
     unit = {"position": "", "time": " s", "pressure": " Pa", "speed": " m/s"}.get(rule, "")
     step = max(1, len(ok) // 8)
     for _, row in ok.iloc[::step].iterrows():
-        ax.annotate(f"{row['switch']:.2g}{unit}", xy=(row[metric], row["saving_percent"]),
+        ax.annotate(f"{row['switch']:.3g}{unit}", xy=(row[metric], row["saving_percent"]),
                     xytext=(4, -10), textcoords="offset points", fontsize=7,
                     color=PLAIN_COLOR)
     # Frame the simple curve (and the limit); far slower or wasteful samples fall outside.
     t_lo = float(ok[metric].min()) if len(ok) else 0.0
     t_hi = float(ok[metric].max()) if len(ok) else 1.0
+    if baseline is not None and baseline.get(metric) is not None:
+        t_lo = min(t_lo, float(baseline[metric]))
     if limit is not None:
         t_lo, t_hi = min(t_lo, limit), max(t_hi, limit)
     pad = 0.08 * (t_hi - t_lo) + 1e-3
@@ -278,14 +315,25 @@ def plot_trade_off(curve: Any, path: str | os.PathLike[str], *, limit: float | N
     if best is not None:
         ax.plot([best[metric]], [best["saving_percent"]], "*", ms=16, color="tab:red",
                 label=f"best: {best['label']}, {best['saving_percent']:.1f} %")
+    if rich is not None and limit is not None:
+        fe = rr[rr[metric] <= limit]
+        if len(fe):
+            top = fe.loc[fe["saving_percent"].idxmax()]
+            if best is None or top["saving_percent"] > best["saving_percent"]:
+                ax.plot([top[metric]], [top["saving_percent"]], "*", ms=16,
+                        color=BRIDGING_COLOR, markeredgecolor="k",
+                        label=f"richer family's best: {top['label']}, "
+                              f"{top['saving_percent']:.1f} %")
     ax.set_xlabel(f"{metric.replace('_s', '').replace('_', ' ')} [s]")
     ax.set_ylabel("supply air saved [%]")
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower right", fontsize=8)
+    title = "air saved against time, over the bridging switch point"
+    if system is not None:
+        title += f"\n{describe_system(system)}"
     if cut_short:
-        ax.set_title(f"air saved against time, over the bridging switch point\nSEARCH CUT "
-                     f"SHORT ({cut_short}): the star is the best found so far",
-                     color="tab:red", fontsize=9)
+        ax.set_title(f"{title}\nSEARCH CUT SHORT ({cut_short}): the star is the best found "
+                     "so far", color="tab:red", fontsize=9)
     else:
-        ax.set_title("air saved against time, over the bridging switch point")
+        ax.set_title(title, fontsize=10)
     _save(fig, path)

@@ -98,13 +98,13 @@ class Strategy:
     def label(self) -> str:
         """A short human-readable description."""
         unit = {"position": "of stroke", "time": "s", "pressure": "Pa", "speed": "m/s"}
-        text = f"{self.rule} {self.switch:g} {unit[self.rule]}"
+        text = f"{self.rule} {self.switch:.3g} {unit[self.rule]}"
         if self.valve_during:
-            text += f", valve {self.valve_during:g} while bridging"
+            text += f", valve {self.valve_during:.2g} while bridging"
         if self.valve_after != 1.0:
-            text += f", valve {self.valve_after:g} after"
+            text += f", valve {self.valve_after:.2g} after"
         if self.retract_bridge:
-            text += f", bridge {self.retract_bridge * 1e3:g} ms before retracting"
+            text += f", bridge {self.retract_bridge * 1e3:.3g} ms before retracting"
         return text
 
     def scenario(self, L: float = 0.2) -> Scenario:
