@@ -91,8 +91,8 @@ def run_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
 
 def test_run_writes_documented_files(run_out: tuple[Path, str]) -> None:
     out, _ = run_out
-    assert [p.name for p in files_under(out)] == [".pneusim-results", "run.png", "summary.json",
-                                                  "timeseries.csv"]
+    assert [p.name for p in files_under(out)] == [".pneusim-results", "inputs.toml", "run.png",
+                                                  "summary.json", "timeseries.csv"]
     check_csv(out / "timeseries.csv")
     check_png(out / "run.png")
     summary = json.loads((out / "summary.json").read_text())
@@ -128,8 +128,9 @@ def compare_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
 def test_compare_writes_documented_files(compare_out: tuple[Path, str]) -> None:
     out, _ = compare_out
     assert [str(p.relative_to(out)) for p in files_under(out)] == [
-        ".pneusim-results", "bridging/summary.json", "bridging/timeseries.csv", "compare.png",
-        "plain/summary.json", "plain/timeseries.csv", "summary.json"]
+        ".pneusim-results", "bridging/inputs.toml", "bridging/summary.json",
+        "bridging/timeseries.csv", "compare.png", "plain/inputs.toml", "plain/summary.json",
+        "plain/timeseries.csv", "summary.json"]
     check_csv(out / "plain" / "timeseries.csv")
     check_csv(out / "bridging" / "timeseries.csv")
     check_png(out / "compare.png")
@@ -426,3 +427,37 @@ def test_optimise_refuses_bad_limits(tmp_path: Path, capsys: pytest.CaptureFixtu
                  "--out", str(tmp_path / "o")]) == 2
     assert "--grid 1" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+# --- what was run -------------------------------------------------------------------------
+
+def test_a_results_folder_records_what_produced_it_and_reproduces_it(tmp_path: Path) -> None:
+    first, again = tmp_path / "first", tmp_path / "again"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["run", "reference-bridging", "--set", "load.M_L=3.3", "--set",
+                     "supply.Ps=6 barg", "--set", "solver.rtol=1e-5", "--out",
+                     str(first)]) == 0
+        assert main(["run", str(first / "inputs.toml"), "--out", str(again)]) == 0
+    a = json.loads((first / "summary.json").read_text())
+    b = json.loads((again / "summary.json").read_text())
+    record = a["inputs"]
+    assert record["pneusim_version"] == pneusim.__version__
+    assert record["parameters"]["load.M_L"] == 3.3
+    assert record["parameters"]["supply.Ps"] == 701325.0
+    assert record["solver"]["rtol"] == 1e-5
+    assert [s["name"] for s in record["task"]["steps"]] == [
+        "bridge", "extend", "dwell-extended", "retract", "dwell-retracted"]
+    assert a == b  # the same figures, the same record: reproduced from the folder alone
+    assert (first / "timeseries.csv").read_bytes() == (again / "timeseries.csv").read_bytes()
+
+
+def test_params_shows_the_values_in_effect(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params", "--set", "cylinder.D=40mm", "--set", "supply.Ps=6 barg"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "in effect" in out[0]
+    row = next(line for line in out if line.startswith("cylinder.D "))
+    assert "0.032" in row and "0.04 *" in row
+    row = next(line for line in out if line.startswith("supply.Ps "))
+    assert "701325 *" in row
+    row = next(line for line in out if line.startswith("cylinder.L "))
+    assert "*" not in row

@@ -324,11 +324,26 @@ def _fmt_default(value: Any) -> str:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    """``pneusim params``: every parameter with its unit, default, range and meaning."""
+    """``pneusim params``: every parameter with its unit, default, range and meaning.
+
+    With a scenario file, ``--params`` or ``--set``, the values in effect too (``*``: not
+    the default).
+    """
     rows = parameter_table() + inputs.option_table()
-    head = ("key", "unit", "default", "range", "description")
-    table = [(r["key"], r["unit"], _fmt_default(r["default"]), r["range"], r["doc"])
-             for r in rows]
+    given = args.scenario is not None or args.params is not None or bool(args.set)
+    if given:
+        _, system, options = _setup([args.scenario] if args.scenario else [], args.params,
+                                    args.set or [])
+    head = ("key", "unit", "default", *(("in effect",) if given else ()), "range",
+            "description")
+    table = []
+    for r in rows:
+        cells = [r["key"], r["unit"], _fmt_default(r["default"])]
+        if given:
+            part, name = r["key"].split(".")
+            value = getattr(options if part == "solver" else getattr(system, part), name)
+            cells.append(_fmt_default(value) + ("" if value == r["default"] else " *"))
+        table.append((*cells, r["range"], r["doc"]))
     widths = [max(len(h), *(len(r[i]) for r in table)) for i, h in enumerate(head[:-1])]
 
     def line(cells: Sequence[str]) -> str:
@@ -467,8 +482,15 @@ def make_parser() -> argparse.ArgumentParser:
     _add_inputs(p, "pneusim-out")
     p.set_defaults(func=cmd_optimise)
 
-    p = sub.add_parser("params", help="list every parameter",
-                       description="List every parameter: key, unit, default, valid range.")
+    p = sub.add_parser("params", help="list every parameter (and the values in effect)",
+                       description="List every parameter: key, unit, default, valid range; "
+                                   "with a scenario file, --params or --set, the values in "
+                                   "effect too.")
+    p.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
+                   help="a scenario file whose [parameters] apply first")
+    p.add_argument("--params", metavar="FILE", help="TOML file of parameter overrides")
+    p.add_argument("--set", metavar="PART.NAME=VALUE", action="append",
+                   help="override one parameter (repeatable)")
     p.set_defaults(func=cmd_params)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios",

@@ -9,6 +9,7 @@ writer's complete set, never a mixture.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import errno
 import json
 import math
@@ -25,6 +26,7 @@ from . import __version__
 from .analysis import Result
 from .errors import InputError
 from .model.layout import COLUMNS
+from .params import COMPONENTS
 
 
 def jsonable(obj: Any) -> Any:
@@ -42,6 +44,73 @@ def jsonable(obj: Any) -> Any:
     if obj is None or isinstance(obj, (bool, int, float, str)):
         return obj
     return str(obj)
+
+
+def _toml_value(value: Any) -> str:
+    """A value as TOML: exact floats, integers, booleans, quoted strings."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    return json.dumps(str(value))
+
+
+def inputs_toml(result: Result) -> str:
+    """A scenario file that reproduces ``result``: its task, every parameter, the options.
+
+    ``pneusim run DIR/inputs.toml`` runs the same task on the same system with the same
+    solver options. A step driven by a controller (a Python object) cannot be written in a
+    file; it is left as a comment, and the file says so.
+    """
+    sc = result.scenario
+    lines = [f"# Inputs of a run of pneusim {__version__}: run again with",
+             "#     pneusim run inputs.toml",
+             f"name = {_toml_value(sc.name)}"]
+    if sc.description:
+        lines.append(f"description = {_toml_value(sc.description)}")
+    lines += [f"locked = {_toml_value(sc.locked)}", "", "[initial]"]
+    for f in dataclasses.fields(sc.initial):
+        value = getattr(sc.initial, f.name)
+        if value is not None:
+            lines.append(f"{f.name} = {_toml_value(value)}")
+    for step in sc.steps:
+        lines += ["", "[[steps]]" if step.controller is None else
+                  "# [[steps]]  (driven by a controller: not reproducible from this file)"]
+        prefix = "" if step.controller is None else "# "
+        entries = [("name", step.name), ("phase", step.phase), ("valve", step.valve),
+                   ("bridge", step.bridge), ("duration", step.duration),
+                   ("until", None if step.until is None else step.until.text(exact=True)),
+                   ("timeout", step.timeout if step.until is not None else None)]
+        lines += [f"{prefix}{key} = {_toml_value(value)}" for key, value in entries
+                  if value is not None]
+    for part in (*COMPONENTS, "solver"):
+        obj = result.options if part == "solver" else getattr(result.system, part)
+        lines += ["", f"[parameters.{part}]"]
+        lines += [f"{f.name} = {_toml_value(getattr(obj, f.name))}"
+                  for f in dataclasses.fields(obj)]
+    return "\n".join(lines) + "\n"
+
+
+def run_record(result: Result) -> dict[str, Any]:
+    """What produced ``result``: the version, every parameter, the solver options, the task."""
+    sc = result.scenario
+    return {
+        "pneusim_version": __version__,
+        "parameters": {f"{part}.{f.name}": getattr(getattr(result.system, part), f.name)
+                       for part in COMPONENTS
+                       for f in dataclasses.fields(getattr(result.system, part))},
+        "solver": dataclasses.asdict(result.options),
+        "task": {"name": sc.name, "description": sc.description, "locked": sc.locked,
+                 "initial": dataclasses.asdict(sc.initial),
+                 "steps": [{"name": s.name, "phase": s.phase, "valve": s.valve,
+                            "bridge": s.bridge, "duration": s.duration,
+                            "until": None if s.until is None else s.until.text(exact=True),
+                            "timeout": s.timeout,
+                            "controller": None if s.controller is None else repr(s.controller)}
+                           for s in sc.steps]},
+    }
 
 
 def write_csv(result: Result, path: str | os.PathLike[str]) -> None:
@@ -95,8 +164,8 @@ def _make_dirs(path: Path, made: list[Path]) -> None:
 
 MARKER = ".pneusim-results"
 """A file in every folder of results: such a folder may be replaced by the next results."""
-RESULT_NAMES = {"timeseries.csv", "summary.json", "run.png", "compare.png", "plain",
-                "bridging", "trade_off.csv", "trade_off.png", "frontier.csv"}
+RESULT_NAMES = {"timeseries.csv", "summary.json", "inputs.toml", "run.png", "compare.png",
+                "plain", "bridging", "trade_off.csv", "trade_off.png", "frontier.csv"}
 """Every name the commands write into a folder of results."""
 
 
@@ -201,18 +270,26 @@ def write_outputs(
     from . import plots as plotting
 
     writers: dict[str, Callable[[Path], None]] = {}
+
+    def with_record(res: Result) -> dict[str, Any]:
+        return {**res.summary, "inputs": run_record(res)}
+
     if isinstance(results, Result):
         run = results
         writers["timeseries.csv"] = lambda p: write_csv(run, p)
-        writers["summary.json"] = lambda p: write_json(run.summary, p)
+        writers["summary.json"] = lambda p: write_json(with_record(run), p)
+        writers["inputs.toml"] = lambda p: p.write_text(inputs_toml(run), encoding="utf-8")
         if plots:
             writers["run.png"] = lambda p: plotting.plot_run(run, p)
     else:
         plain, bridging, summary = results
-        writers["summary.json"] = lambda p: write_json(summary, p)
+        writers["summary.json"] = lambda p: write_json(
+            {**summary, "pneusim_version": __version__}, p)
         for label, res in (("plain", plain), ("bridging", bridging)):
             writers[f"{label}/timeseries.csv"] = lambda p, r=res: write_csv(r, p)
-            writers[f"{label}/summary.json"] = lambda p, r=res: write_json(r.summary, p)
+            writers[f"{label}/summary.json"] = lambda p, r=res: write_json(with_record(r), p)
+            writers[f"{label}/inputs.toml"] = lambda p, r=res: p.write_text(
+                inputs_toml(r), encoding="utf-8")
         if plots:
             writers["compare.png"] = lambda p: plotting.plot_compare(plain, bridging, p)
     return write_files(out_dir, writers)

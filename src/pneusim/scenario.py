@@ -120,12 +120,19 @@ class Condition:
         return base + self.offset
 
     def __str__(self) -> str:
+        return self.text()
+
+    def text(self, exact: bool = False) -> str:
+        """The condition as it is written in a file; ``exact``: every digit of the value."""
+        def fmt(x: float) -> str:
+            return repr(x) if exact else f"{x:g}"
+
         if self.ref is None:
-            return f"{self.signal} {self.op} {self.offset:g}"
+            return f"{self.signal} {self.op} {fmt(self.offset)}"
         if self.offset == 0.0:
             return f"{self.signal} {self.op} {self.ref}"
         sign = "+" if self.offset > 0 else "-"
-        return f"{self.signal} {self.op} {self.ref} {sign} {abs(self.offset):g}"
+        return f"{self.signal} {self.op} {self.ref} {sign} {fmt(abs(self.offset))}"
 
 
 @dataclass(frozen=True)
