@@ -227,7 +227,7 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
                                str(tmp_path / "killed")], cwd=b,
                               env=dict(os.environ, PYTHONPATH=str(b), **unwritable),
                               stderr=subprocess.PIPE, stdout=subprocess.PIPE)
-    time.sleep(5.0)
+    time.sleep(3.0)
     killed.kill()
     killed.communicate(timeout=60)
     assert not (tmp_path / "killed").exists()

@@ -52,7 +52,7 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
                             text=True)
 
 
-def _signal_and_wait(proc: subprocess.Popen, sig: int, after: float = 3.0
+def _signal_and_wait(proc: subprocess.Popen, sig: int, after: float = 2.0
                      ) -> tuple[int, str, str, float]:
     time.sleep(after)
     assert proc.poll() is None, proc.communicate()
@@ -110,7 +110,7 @@ def test_an_interrupted_batch_stops_its_workers_promptly(tmp_path):
             print("interrupted")
         """)
     proc = _start([sys.executable, "-c", code], tmp_path)
-    rc, out, err, waited = _signal_and_wait(proc, signal.SIGINT, after=4.0)
+    rc, out, err, waited = _signal_and_wait(proc, signal.SIGINT, after=3.0)
     assert rc == 0 and out.strip() == "interrupted", err
     assert waited < 15.0
 

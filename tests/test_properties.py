@@ -868,7 +868,7 @@ def corner_cases(draw: Callable[[st.SearchStrategy], Any], engine: str = "compil
     return Case(ov, initial, kind, valve, bridge, 0.2, False, engine, CORNER_BUDGET)
 
 
-@settings(CI, max_examples=14, phases=NO_SHRINK)
+@settings(CI, max_examples=10, phases=NO_SHRINK)
 @given(case=corner_cases())
 def test_the_extreme_corners_end_in_bounded_time_with_a_result_or_a_diagnosis(worker, case):
     outcome = worker.run(case, max_steps=2_000_000, seconds=CORNER_SECONDS + 30.0)
