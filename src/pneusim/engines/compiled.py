@@ -22,11 +22,9 @@ time and the state, raised by :class:`CompiledRun` as :class:`~pneusim.errors.Si
 
 from __future__ import annotations
 
-import contextlib
 import math
 import threading
 import time
-from collections.abc import Iterator
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -501,29 +499,25 @@ class CompiledRun:
         """The present time, s."""
         return float(self.sv[S_T])
 
-    @contextlib.contextmanager
-    def _compile_excused(self, dispatcher: Any) -> Iterator[None]:
-        """Around a call of a compiled entry point: its compile, if any, costs no budget."""
+    def _call(self, dispatcher: Any, *args: Any) -> Any:
+        """Call a compiled entry point; the time a compile of it takes costs no budget."""
         if not ready(dispatcher):
-            yield
-            return
+            return dispatcher(*args)
         t0 = time.monotonic()
         try:
-            yield
+            return dispatcher(*args)
         finally:
             self.guard.excuse(time.monotonic() - t0)
 
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
-        with self._compile_excused(set_commands):
-            set_commands(self.sv[S_T], self.y, self.d, self.k, u, bridge)
+        self._call(set_commands, self.sv[S_T], self.y, self.d, self.k, u, bridge)
 
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
-            with self._compile_excused(record_point):
-                self.rec = record_point(self.k, self.y, self.d, self.sv, self.iv, self.ht,
-                                        self.hw, self.step_index, self.rec)
+            self.rec = self._call(record_point, self.k, self.y, self.d, self.sv, self.iv,
+                                  self.ht, self.hw, self.step_index, self.rec)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
                 level: bool = False) -> bool:
@@ -534,11 +528,10 @@ class CompiledRun:
             mark = (self.t, int(self.iv[J_NSTEPS]), int(self.iv[J_NREJ]),
                     int(self.iv[J_NEVENTS]))
             try:
-                with self._compile_excused(integrate_span):
-                    status, hit, self.ht, self.hw, self.rec = integrate_span(
-                        self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw, condition,
-                        float(t_end), self.step_index, self.tol, self.record, self.rec,
-                        self.carry, mark[1] + CHUNK, self.y_fail)
+                status, hit, self.ht, self.hw, self.rec = self._call(
+                    integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht,
+                    self.hw, condition, float(t_end), self.step_index, self.tol, self.record,
+                    self.rec, self.carry, mark[1] + CHUNK, self.y_fail)
             except (RuntimeError, ArithmeticError, ValueError) as exc:
                 # raised inside the compiled code (a singular Newton matrix, a division by
                 # zero): the time and state are those of the last accepted step

@@ -14,6 +14,7 @@ choices is the index of its value among them (``chamber.model``: 0 thermal, 1 is
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -89,8 +90,12 @@ def _value(part_obj: Any, name: str, kind: type) -> Any:
     return kind(value)
 
 
+@functools.lru_cache(maxsize=512)
 def build_constants(system: System) -> Constants:
-    """The constants of a validated system."""
+    """The constants of a validated system.
+
+    Kept for the last 512 systems: a run and its analysis ask for the same ones again.
+    """
     values = [_value(getattr(system, part), field, kind) for _, part, field, kind in PARAMETERS]
     values += [kind(derive(system)) for kind, derive in DERIVED.values()]
     return Constants(*values)
