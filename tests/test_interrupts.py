@@ -151,3 +151,30 @@ def test_time_excused_for_a_compile_is_not_counted_against_the_budget():
     time.sleep(0.1)
     assert spent.out_of_time() and not excused.out_of_time()
     assert not Guard().out_of_time()  # no budget: never out of time
+
+
+def test_a_run_killed_while_simulating_leaves_nothing_and_hinders_nothing(tmp_path):
+    (tmp_path / "long.toml").write_text(LONG)
+    proc = _start([sys.executable, "-m", "pneusim", "run", "long.toml", "--out", "out"],
+                  tmp_path)
+    rc, _, _, _ = _signal_and_wait(proc, signal.SIGKILL)
+    assert rc == -signal.SIGKILL
+    assert not (tmp_path / "out").exists()
+    done = subprocess.run([sys.executable, "-m", "pneusim", "run", "--out", "out", "--set",
+                           "solver.rtol=1e-4"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    assert (tmp_path / "out" / "summary.json").exists()
+
+
+def test_a_huge_cylinder_behind_a_small_valve_ends_in_seconds_not_minutes():
+    # a 2 m bore with a 20 m stroke once failed only after minutes
+    system = pneusim.System().with_overrides({"cylinder.D": 2.0, "cylinder.d": 0.5,
+                                              "cylinder.L": 20.0})
+    task = pneusim.Scenario("push", (pneusim.Step("extend", "extend", valve=1.0,
+                                                  until="x >= extended - 0.0005",
+                                                  timeout=1.0),))
+    t0 = time.monotonic()
+    s = pneusim.simulate(system, task, pneusim.SolverOptions(dt_out=0.01)).summary
+    assert time.monotonic() - t0 < 30.0
+    assert s["extension_status"] == "timed out" and s["supply_air_kg"] > 0.0
