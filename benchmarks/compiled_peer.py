@@ -71,10 +71,10 @@ numbalsoda is needed only here, not by the package. Its environment, outside the
 dop853 part, which its ``__init__`` imports):
 
     apt-get install gfortran                      # if no Fortran compiler is present
-    python -m venv /work/bench-venv
-    /work/bench-venv/bin/pip install -e . -r benchmarks/requirements-peers.txt
-    /work/bench-venv/bin/python benchmarks/compiled_peer.py            # 3 repeats
-    /work/bench-venv/bin/python benchmarks/compiled_peer.py --repeat 1
+    python -m venv /tmp/bench-venv
+    /tmp/bench-venv/bin/pip install -e . -r benchmarks/requirements-peers.txt
+    /tmp/bench-venv/bin/python benchmarks/compiled_peer.py            # 3 repeats
+    /tmp/bench-venv/bin/python benchmarks/compiled_peer.py --repeat 1
 """
 
 from __future__ import annotations
