@@ -101,6 +101,7 @@ from peers import (  # benchmarks/peers.py, beside this script
     CP,
     CS,
     CV,
+    DEFAULT_SCHEME,
     DR,
     DV,
     DVS,
@@ -116,6 +117,7 @@ from peers import (  # benchmarks/peers.py, beside this script
     PS,
     PSI_LAM,
     PW,
+    SCHEMES,
     SLIP,
     SYSTEM,
     TA,
@@ -587,10 +589,13 @@ def main() -> None:
         dt, res = best(lambda o=opt: pneusim.simulate(SYSTEM, TASK, o), args.repeat)
         rows.append(("pneusim simulate()", rtol, dt, res.n_steps, res.n_fev,
                      error(pneusim_figures(res.summary), tight)))
-        dt, run = best(lambda o=opt: integrate(SYSTEM, TASK, o, record=False), args.repeat)
-        s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
-        rows.append(("pneusim engine", rtol, dt, run.n_steps, run.n_fev,
-                     error(pneusim_figures(s), tight)))
+        for scheme in SCHEMES:
+            o = pneusim.SolverOptions(rtol=rtol, scheme=scheme)
+            dt, run = best(lambda o=o: integrate(SYSTEM, TASK, o, record=False), args.repeat)
+            s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
+            name = "pneusim engine" if scheme == DEFAULT_SCHEME else f"engine {scheme}"
+            rows.append((name, rtol, dt, run.n_steps, run.n_fev,
+                         error(pneusim_figures(s), tight)))
     table = pd.DataFrame(rows, columns=["run", "rtol", "time_s", "steps", "evals",
                                         "max_error_%"])
     table["time_ms"] = 1e3 * table.pop("time_s")

@@ -12,7 +12,8 @@ measured against a tight pneusim run (stroke times and supply air of both cycles
 Printed side by side, the minimum of the repeats, with the machine's load:
 
 - pneusim ``simulate()`` (compiled engine, time series on the 1 ms grid) and the bare
-  compiled engine (no time series), at rtol 1e-4, 1e-6, 1e-8;
+  compiled engine (no time series) with each of its integrators (``solver.scheme``; the
+  default is the row "pneusim engine"), at rtol 1e-4, 1e-6, 1e-8;
 - the lean peer on LSODA, BDF and Radau at the same rtol (atol scaled per state as
   pneusim scales it).
 
@@ -34,6 +35,9 @@ from scipy.integrate import solve_ivp
 import pneusim
 from pneusim.analysis import summarise
 from pneusim.engines import integrate
+from pneusim.engines.options import SCHEMES
+
+DEFAULT_SCHEME = pneusim.SolverOptions().scheme
 
 SYSTEM = pneusim.System().with_overrides({"tube.L_t": 0.0})
 TASK = pneusim.Scenario("two-cycles", pneusim.reference_task(False).steps,
@@ -292,10 +296,13 @@ def main() -> None:
         dt, res = best(lambda o=opt: pneusim.simulate(SYSTEM, TASK, o), args.repeat)
         rows.append(("pneusim simulate()", rtol, dt, res.n_steps, res.n_fev,
                      error(pneusim_figures(res.summary), tight)))
-        dt, run = best(lambda o=opt: integrate(SYSTEM, TASK, o, record=False), args.repeat)
-        s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
-        rows.append(("pneusim engine", rtol, dt, run.n_steps, run.n_fev,
-                     error(pneusim_figures(s), tight)))
+        for scheme in SCHEMES:
+            o = pneusim.SolverOptions(rtol=rtol, scheme=scheme)
+            dt, run = best(lambda o=o: integrate(SYSTEM, TASK, o, record=False), args.repeat)
+            s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
+            name = "pneusim engine" if scheme == DEFAULT_SCHEME else f"engine {scheme}"
+            rows.append((name, rtol, dt, run.n_steps, run.n_fev,
+                         error(pneusim_figures(s), tight)))
         for method in ("LSODA", "BDF", "Radau"):
             dt, (fig, steps, nfev) = best(lambda m=method, r=rtol: lean_run(m, r),
                                           max(1, args.repeat - 1))

@@ -87,12 +87,15 @@ def test_a_near_zero_dead_volume_runs_in_seconds_and_matches_the_closed_form(eng
     # air straddled the orifice's linear region); now two cycles take well under a second.
     import time
 
+    # At rtol 1e-6 the second cycle's supply air lands 1e-7 to 2e-5 from the closed form
+    # (1e-8 m^3: a chamber that vents in a microsecond, with thousands of Newton failures),
+    # by the step sequence that rounding happens to give; at 1e-7 it holds to 5e-6.
     system = pneusim.System().with_overrides({**CATALOGUE, "cylinder.V01": V0,
                                               "cylinder.V02": V0})
     cycle = pneusim.reference_task(False, dwell=3.0).steps
     t0 = time.perf_counter()
     r = pneusim.simulate(system, Scenario("two", cycle + cycle),
-                         pneusim.SolverOptions(engine=engine, dt_out=0.01))
+                         pneusim.SolverOptions(engine=engine, dt_out=0.01, rtol=1e-7))
     assert time.perf_counter() - t0 < 60.0
     assert r.summary["completed"]
     # Isothermal, dwells long enough to equalise: each cycle fills chamber 1 from ambient

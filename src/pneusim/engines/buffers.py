@@ -12,7 +12,7 @@ import numpy as np
 from ..model import assembly
 from ..model.layout import ND, NO, NY, keep_chambers_between
 from .cache import compiled
-from .tr_bdf2 import hermite
+from .esdirk import hermite
 
 
 @compiled()

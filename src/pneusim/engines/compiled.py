@@ -33,13 +33,12 @@ import numpy as np
 from ..errors import SimulationError
 from ..model import assembly, friction
 from ..model.layout import N_DYN, ND, NO, NY, STATE_OK, keep_chambers_between, state_problem
-from . import rules, tr_bdf2
+from . import esdirk, rules
 from .buffers import record, record_span, store_waves
 from .cache import compiled, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
 from .interrupts import CHUNK, Guard
 from .setup import RunSetup
-from .tr_bdf2 import A_Z, B_Y, C_ERR, DG, GAMMA
 
 N_EV = 2 * friction.N_EVENTS + 1
 """Event functions: five of the piston, five of the spool, the step's condition."""
@@ -49,8 +48,8 @@ OK = STATE_OK
 S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX = range(7)
 N_S = 7
 (J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
- J_RESUME) = range(11)
-N_J = 11
+ J_RESUME, J_NNEWT) = range(12)
+N_J = 12
 PAUSED = -1
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
 
@@ -100,7 +99,7 @@ def first_switch(t, h, t1, y, f0, y1, f1, k, d, sig, sign, thr, g_old, g_new, g_
             side = 0
             for _ in range(100):
                 sm = (lo * ghi - hi * glo) / (ghi - glo)
-                tr_bdf2.hermite(sm, h, y, f0, y1, f1, ye)
+                esdirk.hermite(sm, h, y, f0, y1, f1, ye)
                 events(ye, k, d, sig, sign, thr, g_tmp)
                 gm = g_tmp[e]
                 if gm >= 0.0:
@@ -151,7 +150,7 @@ def send_waves(t, y, k, d, ht, hw, hn, tau_keep, dy, out, waves):
 
 
 @compiled(entry=True, nogil=True)
-def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows, rec,
+def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows, rec,
                    carry, pause_at, y_fail):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
 
@@ -163,8 +162,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
     counts) are updated in place, so a run is any sequence of calls: one per scenario step,
     or one per controller sample.
 
-    ``carry = (f0, J, Minv, C, g_old)`` keeps the integrator's own state (the slope, the
-    Jacobian, the Newton matrix, the event values) so that a call that stops at its step
+    ``carry = (f0, J, LU, piv, C, g_old)`` keeps the integrator's own state (the slope, the
+    Jacobian, the Newton matrix's factors, the event values) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
 
@@ -185,9 +184,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
     n_rej = iv[J_NREJ]
     same_time = iv[J_SAME]
     rtol, atol, scale, max_step, dt_out, max_steps = tol
+    A, e_w, c_st, gamma, exponent = scheme
+    n_st = c_st.size
     sig, sign, thr, level = cond
-    f0, J, Minv, C, g_old = carry
+    f0, J, LU, piv, C, g_old = carry
     f1 = np.empty(NY)
+    K = np.empty((n_st, NY))
     fz = np.empty(NY)
     dy = np.empty(NY)
     out = np.empty(NO)
@@ -221,7 +223,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
                 continue
             # --- (re)start: slope, Jacobian and event values at the present point ---
             assembly.evaluate(t, y, k, d, ht, hw, hn, f0, out)
-            tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+            esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
             n_fev += 1 + N_DYN
             n_jev += 1
             fresh = True
@@ -242,38 +244,48 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
                 sv[S_TFAIL] = t
                 y_fail[:] = y
                 break
+            gh = gamma * h
             if h != h_matrix:
-                tr_bdf2.newton_matrix(J, h, Minv, C)
                 h_matrix = h
-            # --- TR-BDF2 stage 1, trapezoidal rule to t + gamma h: z = y + DG h (f0 + f(z)) ---
+                if not esdirk.newton_matrix(J, gh, LU, piv, C):  # singular: a shorter step
+                    n_rej += 1
+                    h *= 0.25
+                    h_matrix = -1.0
+                    continue
+            # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
+            # B_i = y + h sum_{j<i} a_ij K_j; predictor: Euler for the first, then the
+            # quadratic through y, f0 and the last stage Z_{i-1} ---
             for i in range(NY):
                 wt[i] = atol[i] + rtol * abs(y[i])
-            for i in range(NY):
-                b[i] = y[i] + DG * h * f0[i]
-                z[i] = y[i] + GAMMA * h * f0[i]
-            ok, iters = tr_bdf2.newton(t + GAMMA * h, z, b, h, k, d, ht, hw, hn, Minv, C, wt, fz,
-                                       out, r, delta)
-            n_fev += iters
-            if ok:
-                # The stage's slope from its own equation, f(z) = (z - b) / (DG h), which the
-                # converged stage satisfies: one evaluation fewer per step.
+                K[0, i] = f0[i]
+                z[i] = y[i] + c_st[1] * h * f0[i]
+            iters = 0
+            ok = True
+            for st in range(1, n_st):
+                cq = (c_st[st] / c_st[st - 1]) ** 2 if st > 1 else 0.0
                 for i in range(NY):
-                    fz[i] = (z[i] - b[i]) / (DG * h)
-                # --- stage 2, BDF2 to t + h: y1 = A_Z z - B_Y y + DG h f(y1); predictor:
-                # the quadratic through y, f0 and z ---
-                cq = 1.0 / (GAMMA * GAMMA)
+                    s_i = 0.0
+                    for j in range(st):
+                        s_i += A[st, j] * K[j, i]
+                    b[i] = y[i] + h * s_i
+                    if st > 1:
+                        z[i] = (y[i] + c_st[st] * h * f0[i]
+                                + (z[i] - y[i] - c_st[st - 1] * h * f0[i]) * cq)
+                ok, it = esdirk.newton(t + c_st[st] * h, z, b, gh, k, d, ht, hw, hn, LU, piv,
+                                       C, wt, fz, out, r, delta)
+                iters += it
+                n_fev += it
+                if not ok:
+                    break
+                # The stage's slope from its own equation, which the converged stage
+                # satisfies: no evaluation
                 for i in range(NY):
-                    b[i] = A_Z * z[i] - B_Y * y[i]
-                    y1[i] = y[i] + h * f0[i] + (z[i] - y[i] - GAMMA * h * f0[i]) * cq
-                ok, it2 = tr_bdf2.newton(t + h, y1, b, h, k, d, ht, hw, hn, Minv, C, wt, f1,
-                                         out, r, delta)
-                iters += it2
-                n_fev += it2
+                    K[st, i] = (z[i] - b[i]) / gh
             if not ok:  # Newton failed: a fresh Jacobian first, then a shorter step
                 n_rej += 1
+                iv[J_NNEWT] += 1
                 if not fresh:
-                    tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy,
-                                     out)
+                    esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
                     n_fev += N_DYN
                     n_jev += 1
                     fresh = True
@@ -281,21 +293,25 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
                     h *= 0.25
                 h_matrix = -1.0
                 continue
+            for i in range(NY):  # stiffly accurate: the step's end is the last stage
+                y1[i] = z[i]
             assembly.hold_still(y1, y, d)
             assembly.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
             n_fev += 1
-            # --- error norm: the local error estimate from the three slopes, filtered
-            # through the Newton matrix, weighted by the tolerances ---
+            # --- error norm: h sum_j e_j K_j (the last slope evaluated at the step's end),
+            # filtered through the Newton matrix, weighted by the tolerances ---
             for i in range(NY):
-                est[i] = 2.0 * C_ERR * h * (f0[i] / GAMMA - fz[i] / (GAMMA * (1.0 - GAMMA))
-                                            + f1[i] / (1.0 - GAMMA))
-            tr_bdf2.solve(Minv, C, est, err)
+                s_i = e_w[n_st - 1] * f1[i]
+                for j in range(n_st - 1):
+                    s_i += e_w[j] * K[j, i]
+                est[i] = h * s_i
+            esdirk.solve(LU, piv, C, est, err)
             for i in range(NY):
                 wt[i] = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
-            en = tr_bdf2.wnorm(err, wt)
+            en = esdirk.wnorm(err, wt)
             if not math.isfinite(en):
                 en = 1e10
-            fac = 0.9 * en ** (-1.0 / 3.0) if en > 0.0 else 5.0
+            fac = 0.9 * en ** (-exponent) if en > 0.0 else 5.0
             fac = min(5.0, max(0.2, fac))
             if en > 1.0:
                 n_rej += 1
@@ -341,7 +357,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
             if ie >= 0:
                 # --- event handling: end the step at the switch, make it, restart ---
                 te = t + s_best * h
-                tr_bdf2.hermite(s_best, h, y, f0, y1, f1, ye)
+                esdirk.hermite(s_best, h, y, f0, y1, f1, ye)
                 if state_problem(ye) != OK:
                     keep_chambers_between(s_best, y, y1, ye)
                 status = state_problem(ye)
@@ -385,8 +401,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, record_rows,
             for e in range(N_EV):
                 g_old[e] = g_new[e]
             fresh = False
-            if iters > tr_bdf2.SLOW_NEWTON:
-                tr_bdf2.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+            if iters > esdirk.SLOW_NEWTON * (n_st - 1):
+                esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
                 n_fev += N_DYN
                 n_jev += 1
                 fresh = True
@@ -447,6 +463,7 @@ class CompiledRun:
         self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.fd_scale,
                               float(setup.max_step), float(setup.options.dt_out),
                               int(setup.options.max_steps))
+        self.scheme = esdirk.SCHEMES[setup.options.scheme]
         self.guard = Guard()
         self._start()
 
@@ -467,6 +484,7 @@ class CompiledRun:
         self.n_fev = int(self.iv[J_NFEV])
         self.n_jev = int(self.iv[J_NJEV])
         self.n_rejected = int(self.iv[J_NREJ])
+        self.n_newton_failures = int(self.iv[J_NNEWT])
         self.history_rows = int(self.ht.size)
         return self
 
@@ -493,7 +511,8 @@ class CompiledRun:
                     np.empty((cap, ND)), np.empty(cap, dtype=np.int64))
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
-                      np.empty((NY - N_DYN, N_DYN)), np.empty(N_EV))
+                      np.zeros(N_DYN, dtype=np.int64), np.empty((NY - N_DYN, N_DYN)),
+                      np.empty(N_EV))
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list[Sample] = []
@@ -534,7 +553,8 @@ class CompiledRun:
             try:
                 status, hit, self.ht, self.hw, self.rec = self._call(
                     integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht,
-                    self.hw, condition, float(t_end), self.step_index, self.tol, self.record,
+                    self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
+                    self.record,
                     self.rec, self.carry, mark[1] + CHUNK, self.y_fail)
             except (RuntimeError, ArithmeticError, ValueError) as exc:
                 # raised inside the compiled code (a singular Newton matrix, a division by

@@ -1,0 +1,251 @@
+"""The compiled engine's integrators: singly diagonally implicit Runge-Kutta schemes.
+
+Every scheme is an ESDIRK (explicit first stage, singly diagonally implicit): with the
+Butcher tableau ``(A, b, c)``, ``a_ii = gamma`` for the stages ``i >= 1`` and the last row of
+``A`` equal to ``b`` (stiffly accurate), a step from ``t`` to ``t + h`` is
+
+- ``K_0 = f(t, y)``;
+- for ``i = 1 .. s-1``: ``Z_i = y + h sum_{j<i} a_ij K_j + gamma h f(t + c_i h, Z_i)``, solved
+  by simplified Newton with the one matrix ``I - gamma h J`` for every stage
+  (:func:`newton`), and ``K_i = (Z_i - y - h sum_{j<i} a_ij K_j) / (gamma h)`` from the
+  stage's own equation (no evaluation);
+- ``y1 = Z_{s-1}``.
+
+The local error is ``h sum_j (b_j - d_j) K_j`` with the embedded weights ``d``, filtered
+through the Newton matrix (Hairer and Wanner, 1996, IV.8), which keeps the estimate bounded
+on stiff components; the step size follows it with the exponent ``1 / (p + 1)``, ``p`` the
+embedded order. The schemes (:data:`SCHEMES`), all L-stable and stiffly accurate:
+
+- ``trbdf2``: TR-BDF2 (Bank et al., 1985; Hosea and Shampine, 1996), 3 stages, order 2
+  with an embedded order 3;
+- ``esdirk3``: ESDIRK3(2)4L[2]SA (Kennedy and Carpenter, 2016, NASA/TM-2016-219173),
+  4 stages, order 3 (embedded 2).
+
+Newton starts the first stage from Euler's step and every later one from the quadratic
+through ``y``, ``K_0`` and the stage before; the last slope of the error estimate is the
+evaluation at the step's end (the next step's ``K_0``).
+
+The stage loop and the error norm are written out in the loop of
+:func:`pneusim.engines.compiled.integrate_span`, whose comments name each step: called as
+functions, with their dozen arrays each, they made a run slower (numba passes every array
+field by field and counts its references). The Jacobian is a forward difference over the
+states that feed back (:func:`jacobian`); the quadratures ride along, so the matrix has a
+block form that is factored on its dynamic block only (:func:`newton_matrix`). Between the
+step's ends the solution is the cubic Hermite interpolant (:func:`hermite`), on which
+switches are located and the output grid is sampled.
+
+All compiled (:func:`pneusim.engines.cache.compiled`); ``k`` is the model's constants,
+``d`` the discrete state, ``(ht, hw, hn)`` the tubes' delay history.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..model import assembly
+from ..model.layout import N_DYN, NY, keep_resting_positions
+from . import rules
+from .cache import compiled
+
+NEWTON_TOL = 0.03
+"""Newton has converged when its weighted correction falls below this."""
+NEWTON_MAXIT = 7
+SLOW_NEWTON = 2.0
+"""A step whose stages took more Newton iterations than this on average refreshes the
+Jacobian."""
+
+
+class Scheme(NamedTuple):
+    """An ESDIRK tableau as the compiled loop reads it."""
+
+    A: np.ndarray
+    """The stage coefficients ``a_ij`` (``s x s``, lower triangular, ``a_00 = 0``)."""
+    e: np.ndarray
+    """The error weights ``b - d``."""
+    c: np.ndarray
+    """The stage times, fractions of the step."""
+    gamma: float
+    """The diagonal ``a_ii`` of the implicit stages."""
+    exponent: float
+    """The step controller's exponent, ``1 / (p + 1)`` for an embedded order ``p``."""
+
+
+def _scheme(rows: list[list[float]], d: list[float], c: list[float], p_embedded: int
+            ) -> Scheme:
+    """A :class:`Scheme` from the rows of ``A`` (``b`` is the last) and the weights ``d``."""
+    s = len(rows)
+    A = np.zeros((s, s))
+    for i, row in enumerate(rows):
+        A[i, :len(row)] = row
+    return Scheme(A, A[-1] - np.asarray(d, dtype=float), np.asarray(c, dtype=float),
+                  float(A[-1, -1]), 1.0 / (p_embedded + 1))
+
+
+_R2 = math.sqrt(2.0)
+_G3 = 0.4358665215084589994160194511935568425293
+SCHEMES: dict[str, Scheme] = {
+    "trbdf2": _scheme(
+        [[0.0], [1 - _R2 / 2, 1 - _R2 / 2], [_R2 / 4, _R2 / 4, 1 - _R2 / 2]],
+        [(1 - _R2 / 4) / 3, (3 * _R2 / 4 + 1) / 3, (2 - _R2) / 6],
+        [0.0, 2 - _R2, 1.0], 2),
+    "esdirk3": _scheme(
+        [[0.0], [_G3, _G3],
+         [0.2576482460664272457999960162840797092643,
+          -0.09351476757488624521601546747763655179361, _G3],
+         [0.1876410243467238251612921441668043913795,
+          -0.5952974735769549480478230275858851737782,
+          0.9717899277217721234705114322255239398694, _G3]],
+        [0.1088966176158644541561307380704960821824,
+         -0.9153258118707127534816380978168183454991,
+         1.271273597302152167844715894135642876535,
+         0.5351555969526961314807914656106793867813],
+        [0.0, 2 * _G3, 0.6, 1.0], 2),
+}
+"""The schemes by name (coefficients as published, see the module's text)."""
+
+
+@compiled()
+def wnorm(v: np.ndarray, w: np.ndarray) -> float:
+    """Root-mean-square norm of ``v`` weighted by ``w``."""
+    s = 0.0
+    for i in range(v.size):
+        q = v[i] / w[i]
+        s += q * q
+    return math.sqrt(s / v.size)
+
+
+@compiled()
+def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
+    """Forward-difference Jacobian of the right-hand side over the feedback states."""
+    for j in range(NY):
+        yp[j] = y[j]
+    for j in range(N_DYN):
+        hj = rules.fd_step(y[j], scale[j])
+        yp[j] = y[j] + hj
+        assembly.evaluate(t, yp, k, d, ht, hw, hn, dy, out)
+        for i in range(NY):
+            J[i, j] = (dy[i] - f0[i]) / hj
+        yp[j] = y[j]
+
+
+@compiled()
+def newton_matrix(J, gh, LU, piv, C):
+    """LU factors of ``I - gh J`` (``gh = gamma h``), by its block form.
+
+    The quadratures' columns are zero, so
+    ``M = [[A, 0], [-gh J_qd, I]]``: ``M^-1 r = (A^-1 r_d, r_q + gh J_qd A^-1 r_d)``.
+    Stores the LU factors of ``A`` with partial pivoting (``LU``, ``piv``) and ``gh J_qd``.
+    Returns False where ``A`` is singular.
+    """
+    for i in range(N_DYN):
+        for j in range(N_DYN):
+            LU[i, j] = -gh * J[i, j]
+        LU[i, i] += 1.0
+    ok = lu_factor(LU, piv)
+    for i in range(NY - N_DYN):
+        for j in range(N_DYN):
+            C[i, j] = gh * J[N_DYN + i, j]
+    return ok
+
+
+@compiled()
+def lu_factor(a, piv):
+    """Doolittle LU factors of the square ``a`` in place, rows pivoted; False if singular.
+
+    The matrix is small (the dynamic states), where a loop in machine code costs less than
+    a call of LAPACK with its checks and copies.
+    """
+    n = a.shape[0]
+    for c in range(n):
+        p = c
+        big = abs(a[c, c])
+        for i in range(c + 1, n):
+            if abs(a[i, c]) > big:
+                big = abs(a[i, c])
+                p = i
+        piv[c] = p
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if p != c:
+            for j in range(n):
+                tmp = a[c, j]
+                a[c, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[c, c]
+        for i in range(c + 1, n):
+            a[i, c] *= inv
+            m = a[i, c]
+            if m != 0.0:
+                for j in range(c + 1, n):
+                    a[i, j] -= m * a[c, j]
+    return True
+
+
+@compiled()
+def solve(LU, piv, C, r, x):
+    """``x = (I - gamma h J)^-1 r`` with the stored LU factors and block."""
+    for i in range(N_DYN):
+        x[i] = r[i]
+    for i in range(N_DYN):  # the row swaps, then L (unit diagonal) forward
+        p = piv[i]
+        if p != i:
+            tmp = x[i]
+            x[i] = x[p]
+            x[p] = tmp
+        s = x[i]
+        for j in range(i):
+            s -= LU[i, j] * x[j]
+        x[i] = s
+    for i in range(N_DYN - 1, -1, -1):  # U backward
+        s = x[i]
+        for j in range(i + 1, N_DYN):
+            s -= LU[i, j] * x[j]
+        x[i] = s / LU[i, i]
+    for i in range(NY - N_DYN):
+        s = r[N_DYN + i]
+        for j in range(N_DYN):
+            s += C[i, j] * x[j]
+        x[N_DYN + i] = s
+
+
+@compiled()
+def hermite(s, h, y0, f0, y1, f1, out):
+    """Cubic Hermite interpolant at ``t0 + s h`` (bodies at rest stay exactly put)."""
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = s3 - 2.0 * s2 + s
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = s3 - s2
+    for i in range(y0.size):
+        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+    keep_resting_positions(out, y0, f0, f1)
+
+
+@compiled()
+def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, r, delta):
+    """Solve ``x = b + gh f(ts, x)`` by simplified Newton, in place; ``(converged, iters)``.
+
+    Converged when the weighted correction falls below ``NEWTON_TOL``; abandoned when it
+    stops shrinking fast enough or is not finite.
+    """
+    nrm_prev = 0.0
+    for it in range(NEWTON_MAXIT):
+        assembly.evaluate(ts, x, k, d, ht, hw, hn, fx, out)
+        for i in range(NY):
+            r[i] = -(x[i] - b[i] - gh * fx[i])
+        solve(LU, piv, C, r, delta)
+        for i in range(NY):
+            x[i] += delta[i]
+        nrm = wnorm(delta, wt)
+        if not math.isfinite(nrm):
+            return False, it + 1
+        if nrm < NEWTON_TOL:
+            return True, it + 1
+        if it > 0 and nrm > 0.9 * nrm_prev:
+            return False, it + 1
+        nrm_prev = nrm
+    return False, NEWTON_MAXIT

@@ -1,0 +1,79 @@
+"""The compiled engine's integrators: their tableaux, their order, and what they compute."""
+
+import numpy as np
+import pytest
+
+import pneusim
+from pneusim.engines.esdirk import SCHEMES
+from pneusim.engines.options import SCHEMES as OPTION_SCHEMES
+
+ORDERS = {"trbdf2": (2, 3), "esdirk3": (3, 2)}
+"""Each scheme's order and its embedded order."""
+
+
+def order_residuals(b, A, c, order):
+    """The Runge-Kutta order conditions up to ``order`` (at most 4), residuals."""
+    conds = [(b.sum(), 1.0)]
+    if order >= 2:
+        conds.append((b @ c, 1 / 2))
+    if order >= 3:
+        conds += [(b @ c**2, 1 / 3), (b @ (A @ c), 1 / 6)]
+    if order >= 4:
+        conds += [(b @ c**3, 1 / 4), (b @ (c * (A @ c)), 1 / 8), (b @ (A @ c**2), 1 / 12),
+                  (b @ (A @ (A @ c)), 1 / 24)]
+    return np.array([got - want for got, want in conds])
+
+
+def stability(z, A, b):
+    """The stability function ``R(z) = 1 + z b^T (I - z A)^-1 1``."""
+    s = len(b)
+    return 1.0 + z * b @ np.linalg.solve(np.eye(s) - z * A, np.ones(s))
+
+
+def test_every_scheme_is_offered_as_an_option():
+    assert set(OPTION_SCHEMES) == set(SCHEMES) == set(ORDERS)
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_a_tableau_has_its_orders_and_shape(name):
+    A, e, c, gamma, exponent = SCHEMES[name]
+    order, embedded = ORDERS[name]
+    b = A[-1]
+    d = b - e
+    assert np.abs(A.sum(axis=1) - c).max() < 1e-15  # c_i = sum_j a_ij
+    assert np.all(np.triu(A, 1) == 0.0) and A[0, 0] == 0.0  # explicit first stage
+    assert np.all(np.diag(A)[1:] == gamma)  # one Newton matrix for every stage
+    assert c[-1] == 1.0  # stiffly accurate: the last stage is the step's end
+    assert np.abs(order_residuals(b, A, c, order)).max() < 1e-14
+    assert np.abs(order_residuals(d, A, c, embedded)).max() < 1e-14
+    # and not one order more: the error estimate measures what it should
+    higher = order_residuals(b, A, c, order + 1) if order < 4 else None
+    if higher is not None:
+        assert np.abs(higher).max() > 1e-4
+    assert exponent == pytest.approx(1.0 / (min(order, embedded) + 1))
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_a_scheme_is_a_stable_and_l_stable(name):
+    A, _, _, _, _ = SCHEMES[name]
+    b = A[-1]
+    # A-stable: |R| <= 1 on the imaginary axis; L-stable: R -> 0 far out on the left
+    for w in np.logspace(-3, 6, 200):
+        assert abs(stability(1j * w, A, b)) <= 1.0 + 1e-12
+    assert abs(stability(-1e8, A, b)) < 1e-6
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_each_scheme_matches_the_reference_path(name):
+    # a tubeless cycle, with stick-slip friction, stops and the condition of each stroke
+    system = pneusim.System().with_overrides({"tube.L_t": 0.0})
+    task = pneusim.reference_task(False)
+    ref = pneusim.simulate(system, task, pneusim.SolverOptions(engine="scipy", rtol=1e-9,
+                                                               max_step=1e-3))
+    errors = {}
+    for rtol in (1e-5, 1e-7):
+        res = pneusim.simulate(system, task, pneusim.SolverOptions(rtol=rtol, scheme=name))
+        errors[rtol] = max(abs(res.summary[k] / ref.summary[k] - 1)
+                           for k in ("extension_time_s", "retraction_time_s", "supply_air_kg"))
+        assert errors[rtol] < 100 * rtol, (rtol, errors[rtol])
+    assert errors[1e-7] < errors[1e-5]  # a tighter tolerance is closer
