@@ -110,7 +110,8 @@ def test_a_result_counts_the_integrators_work(engine):
                              * np.sqrt(system.gas.R * system.chamber.T_w))
     cycle = res.summary["cycle_time_s"]
     assert res.n_steps >= cycle / tau
-    # TR-BDF2: at least one evaluation per implicit stage and the end slope of each step.
+    # TR-BDF2 (the default scheme): at least one evaluation per implicit stage and the end
+    # slope of each step.
     least = 3.0 if engine == "compiled" else 1.0
     assert least <= res.n_fev / res.n_steps < 20.0
 

@@ -10,7 +10,7 @@
 - :mod:`~pneusim.engines.scipy_engine`: the readable reference, scipy's integrators over the
   right-hand side in Python;
 - :mod:`~pneusim.engines.compiled`: the fast engine, the model and its own integrator
-  (:mod:`~pneusim.engines.tr_bdf2`) compiled with numba, cached by
+  (:mod:`~pneusim.engines.esdirk`) compiled with numba, cached by
   :mod:`~pneusim.engines.cache`.
 """
 

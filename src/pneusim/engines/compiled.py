@@ -6,9 +6,9 @@ and the numerical rules those of :mod:`~pneusim.engines.setup` and
 :mod:`~pneusim.engines.rules`, shared with the scipy engine. Compiled with numba, this
 module adds what that engine takes from scipy and Python:
 
-- the integrator, TR-BDF2 (:mod:`~pneusim.engines.tr_bdf2`), whose Jacobian is refreshed
-  only when Newton converges slowly and whose matrix is kept when the step would grow by
-  less than 20 %;
+- the integrator, an ESDIRK scheme (:mod:`~pneusim.engines.esdirk`; TR-BDF2 by default),
+  whose Jacobian is refreshed only when Newton converges slowly and whose matrix is kept
+  when the step would grow by less than 20 %;
 - switches located on the step's cubic Hermite interpolant by the Illinois method
   (:func:`first_switch`), then made (:func:`make_switch`);
 - the delay history and the recorded rows in growing arrays (:mod:`~pneusim.engines.buffers`).
