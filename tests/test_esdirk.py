@@ -36,7 +36,7 @@ def test_every_scheme_is_offered_as_an_option():
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
 def test_a_tableau_has_its_orders_and_shape(name):
-    A, e, c, gamma, exponent = SCHEMES[name]
+    A, e, c, gamma, exponent, _ = SCHEMES[name]
     order, embedded = ORDERS[name]
     b = A[-1]
     d = b - e
@@ -55,7 +55,7 @@ def test_a_tableau_has_its_orders_and_shape(name):
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
 def test_a_scheme_is_a_stable_and_l_stable(name):
-    A, _, _, _, _ = SCHEMES[name]
+    A = SCHEMES[name].A
     b = A[-1]
     # A-stable: |R| <= 1 on the imaginary axis; L-stable: R -> 0 far out on the left
     for w in np.logspace(-3, 6, 200):

@@ -184,7 +184,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     n_rej = iv[J_NREJ]
     same_time = iv[J_SAME]
     rtol, atol, scale, max_step, dt_out, max_steps = tol
-    A, e_w, c_st, gamma, exponent = scheme
+    A, e_w, c_st, gamma, exponent, slow_newton = scheme
     n_st = c_st.size
     sig, sign, thr, level = cond
     f0, J, LU, piv, C, g_old = carry
@@ -401,7 +401,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             for e in range(N_EV):
                 g_old[e] = g_new[e]
             fresh = False
-            if iters > esdirk.SLOW_NEWTON * (n_st - 1):
+            if iters > slow_newton * (n_st - 1):
                 esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
                 n_fev += N_DYN
                 n_jev += 1

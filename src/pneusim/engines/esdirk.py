@@ -53,9 +53,6 @@ from .cache import compiled
 NEWTON_TOL = 0.03
 """Newton has converged when its weighted correction falls below this."""
 NEWTON_MAXIT = 7
-SLOW_NEWTON = 2.0
-"""A step whose stages took more Newton iterations than this on average refreshes the
-Jacobian."""
 
 
 class Scheme(NamedTuple):
@@ -71,17 +68,20 @@ class Scheme(NamedTuple):
     """The diagonal ``a_ii`` of the implicit stages."""
     exponent: float
     """The step controller's exponent, ``1 / (p + 1)`` for an embedded order ``p``."""
+    slow_newton: float
+    """A step whose stages took more Newton iterations than this on average refreshes the
+    Jacobian (chosen by measurement, per scheme)."""
 
 
-def _scheme(rows: list[list[float]], d: list[float], c: list[float], p_embedded: int
-            ) -> Scheme:
+def _scheme(rows: list[list[float]], d: list[float], c: list[float], p_embedded: int,
+            slow_newton: float) -> Scheme:
     """A :class:`Scheme` from the rows of ``A`` (``b`` is the last) and the weights ``d``."""
     s = len(rows)
     A = np.zeros((s, s))
     for i, row in enumerate(rows):
         A[i, :len(row)] = row
     return Scheme(A, A[-1] - np.asarray(d, dtype=float), np.asarray(c, dtype=float),
-                  float(A[-1, -1]), 1.0 / (p_embedded + 1))
+                  float(A[-1, -1]), 1.0 / (p_embedded + 1), slow_newton)
 
 
 _R2 = math.sqrt(2.0)
@@ -90,7 +90,7 @@ SCHEMES: dict[str, Scheme] = {
     "trbdf2": _scheme(
         [[0.0], [1 - _R2 / 2, 1 - _R2 / 2], [_R2 / 4, _R2 / 4, 1 - _R2 / 2]],
         [(1 - _R2 / 4) / 3, (3 * _R2 / 4 + 1) / 3, (2 - _R2) / 6],
-        [0.0, 2 - _R2, 1.0], 2),
+        [0.0, 2 - _R2, 1.0], 2, 2.0),
     "esdirk3": _scheme(
         [[0.0], [_G3, _G3],
          [0.2576482460664272457999960162840797092643,
@@ -102,7 +102,7 @@ SCHEMES: dict[str, Scheme] = {
          -0.9153258118707127534816380978168183454991,
          1.271273597302152167844715894135642876535,
          0.5351555969526961314807914656106793867813],
-        [0.0, 2 * _G3, 0.6, 1.0], 2),
+        [0.0, 2 * _G3, 0.6, 1.0], 2, 3.0),
 }
 """The schemes by name (coefficients as published, see the module's text)."""
 
