@@ -77,3 +77,27 @@ def test_each_scheme_matches_the_reference_path(name):
                            for k in ("extension_time_s", "retraction_time_s", "supply_air_kg"))
         assert errors[rtol] < 100 * rtol, (rtol, errors[rtol])
     assert errors[1e-7] < errors[1e-5]  # a tighter tolerance is closer
+
+
+def test_the_newton_matrix_is_factored_and_solved_as_numpy_solves_it():
+    from pneusim.engines import esdirk
+    from pneusim.model.layout import N_DYN, NY
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        # rows of very different sizes, as a chamber's air and a piston's speed have
+        J = rng.normal(size=(NY, NY)) * 10.0 ** rng.uniform(-3, 6, size=(NY, 1))
+        J[:, N_DYN:] = 0.0  # the quadratures feed nothing back
+        gh = 10.0 ** rng.uniform(-6, -2)
+        LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
+        C = np.empty((NY - N_DYN, N_DYN))
+        assert esdirk.newton_matrix(J, gh, LU, piv, C)
+        r, x = rng.normal(size=NY), np.empty(NY)
+        esdirk.solve(LU, piv, C, r, x)
+        M = np.eye(NY) - gh * J
+        assert np.allclose(x, np.linalg.solve(M, r), rtol=1e-9, atol=1e-12 * np.abs(x).max())
+    # a singular dynamic block is reported, not divided by
+    J = np.zeros((NY, NY))
+    J[0, 0] = 1.0
+    LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
+    assert not esdirk.newton_matrix(J, 1.0, LU, piv, np.empty((NY - N_DYN, N_DYN)))

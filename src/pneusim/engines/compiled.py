@@ -247,9 +247,16 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             gh = gamma * h
             if h != h_matrix:
                 h_matrix = h
-                if not esdirk.newton_matrix(J, gh, LU, piv, C):  # singular: a shorter step
+                if not esdirk.newton_matrix(J, gh, LU, piv, C):
+                    # singular: as a failed Newton, a fresh Jacobian first, then a shorter step
                     n_rej += 1
-                    h *= 0.25
+                    if not fresh:
+                        esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                        n_fev += N_DYN
+                        n_jev += 1
+                        fresh = True
+                    else:
+                        h *= 0.25
                     h_matrix = -1.0
                     continue
             # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
@@ -557,8 +564,8 @@ class CompiledRun:
                     self.record,
                     self.rec, self.carry, mark[1] + CHUNK, self.y_fail)
             except (RuntimeError, ArithmeticError, ValueError) as exc:
-                # raised inside the compiled code (a singular Newton matrix, a division by
-                # zero): the time and state are those of the last accepted step
+                # raised inside the compiled code (a division by zero): the time and state
+                # are those of the last accepted step
                 raise SimulationError(f"{type(exc).__name__} in the integrator: {exc}",
                                       self.t, self.y) from exc
             self.guard.check()
