@@ -79,12 +79,10 @@ dop853 part, which its ``__init__`` imports):
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 
 import numpy as np
-import pandas as pd
 from bench import best_time as best  # benchmarks/bench.py, beside this script
 from numba import carray, cfunc, njit
 from numbalsoda import lsoda, lsoda_sig
@@ -101,7 +99,6 @@ from peers import (  # benchmarks/peers.py, beside this script
     CP,
     CS,
     CV,
-    DEFAULT_SCHEME,
     DR,
     DV,
     DVS,
@@ -117,11 +114,9 @@ from peers import (  # benchmarks/peers.py, beside this script
     PS,
     PSI_LAM,
     PW,
-    SCHEMES,
+    RTOLS,
     SLIP,
-    SYSTEM,
     TA,
-    TASK,
     TS,
     TW,
     V01,
@@ -135,14 +130,13 @@ from peers import (  # benchmarks/peers.py, beside this script
     R,
     error,
     lean_run,
-    pneusim_figures,
+    pneusim_rows,
     port,
+    print_table,
     psi,
+    start,
+    tight_figures,
 )
-
-import pneusim
-from pneusim.analysis import summarise
-from pneusim.engines import integrate
 
 # --- the drive's settings -----------------------------------------------------------------
 W0 = 5e-4
@@ -565,44 +559,22 @@ def check_port(n: int = 200, seed: int = 1) -> float:
 
 def main() -> None:
     """Run everything and print the table."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
-    args = ap.parse_args()
-    print(f"pneusim {pneusim.__version__}, {os.cpu_count()} cores, load average "
-          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    repeat = start(__doc__.splitlines()[0])
     print(f"compiled port against Lean (rhs, event functions): largest relative difference "
           f"{check_port():.1e}")
     compiled_run(1e-4)  # numba's compilation, outside the timings
-    tight = pneusim_figures(pneusim.simulate(SYSTEM, TASK, pneusim.SolverOptions(
-        engine="scipy", rtol=1e-10, max_step=2e-4)).summary)
+    tight = tight_figures()
     rows, notes = [], []
-    for rtol in (1e-4, 1e-6, 1e-8):
-        dt, (fig, nfev, counts) = best(lambda r=rtol: compiled_run(r), args.repeat)
+    for rtol in RTOLS:
+        dt, (fig, nfev, counts) = best(lambda r=rtol: compiled_run(r), repeat)
         rows.append(("compiled LSODA peer", rtol, dt, np.nan, nfev, error(fig, tight)))
         notes.append(f"rtol {rtol:g}: compiled peer: {counts[0]} lsoda calls ({counts[4]} "
                      f"windows, {counts[3]} failed), {counts[1]} restarts, {counts[2]} "
                      "crossing(s) taken at a bracket's end")
-        dt, (fig, steps, nfev) = best(lambda r=rtol: lean_run("LSODA", r),
-                                      max(1, args.repeat - 1))
+        dt, (fig, steps, nfev) = best(lambda r=rtol: lean_run("LSODA", r), max(1, repeat - 1))
         rows.append(("lean scipy LSODA", rtol, dt, steps, nfev, error(fig, tight)))
-        opt = pneusim.SolverOptions(rtol=rtol)
-        dt, res = best(lambda o=opt: pneusim.simulate(SYSTEM, TASK, o), args.repeat)
-        rows.append(("pneusim simulate()", rtol, dt, res.n_steps, res.n_fev,
-                     error(pneusim_figures(res.summary), tight)))
-        for scheme in SCHEMES:
-            o = pneusim.SolverOptions(rtol=rtol, scheme=scheme)
-            dt, run = best(lambda o=o: integrate(SYSTEM, TASK, o, record=False), args.repeat)
-            s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
-            name = "pneusim engine" if scheme == DEFAULT_SCHEME else f"engine {scheme}"
-            rows.append((name, rtol, dt, run.n_steps, run.n_fev,
-                         error(pneusim_figures(s), tight)))
-    table = pd.DataFrame(rows, columns=["run", "rtol", "time_s", "steps", "evals",
-                                        "max_error_%"])
-    table["time_ms"] = 1e3 * table.pop("time_s")
-    for _, group in table.groupby("rtol", sort=False):
-        engine = group[group.run == "pneusim engine"].time_ms.iloc[0]
-        table.loc[group.index, "time / engine"] = group.time_ms / engine
-    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+        rows += pneusim_rows(rtol, tight, repeat)
+    print_table(rows)
     print("\n".join(notes))
     print(f"load average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 

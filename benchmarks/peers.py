@@ -281,39 +281,68 @@ def error(figures: dict[str, float], tight: dict[str, float]) -> float:
     return 100 * max(abs(figures[k] / tight[k] - 1) for k in tight)
 
 
-def main() -> None:
-    """Run everything and print the table."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+RTOLS = (1e-4, 1e-6, 1e-8)
+"""The tolerances every run is timed at."""
+
+Row = tuple[str, float, float, float, int, float]
+"""One run of the table: name, rtol, time (s), steps, evaluations, max error (%)."""
+
+
+def start(description: str) -> int:
+    """Parse ``--repeat``, print the version, cores and load; returns the repeats."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--repeat", type=int, default=3)
-    args = ap.parse_args()
+    repeat = ap.parse_args().repeat
     print(f"pneusim {pneusim.__version__}, {os.cpu_count()} cores, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    tight = pneusim_figures(pneusim.simulate(SYSTEM, TASK, pneusim.SolverOptions(
+    return repeat
+
+
+def tight_figures() -> dict[str, float]:
+    """The reference figures every error is measured against: scipy at rtol 1e-10."""
+    return pneusim_figures(pneusim.simulate(SYSTEM, TASK, pneusim.SolverOptions(
         engine="scipy", rtol=1e-10, max_step=2e-4)).summary)
-    rows = []
-    for rtol in (1e-4, 1e-6, 1e-8):
-        opt = pneusim.SolverOptions(rtol=rtol)
-        dt, res = best(lambda o=opt: pneusim.simulate(SYSTEM, TASK, o), args.repeat)
-        rows.append(("pneusim simulate()", rtol, dt, res.n_steps, res.n_fev,
-                     error(pneusim_figures(res.summary), tight)))
-        for scheme in SCHEMES:
-            o = pneusim.SolverOptions(rtol=rtol, scheme=scheme)
-            dt, run = best(lambda o=o: integrate(SYSTEM, TASK, o, record=False), args.repeat)
-            s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
-            name = "pneusim engine" if scheme == DEFAULT_SCHEME else f"engine {scheme}"
-            rows.append((name, rtol, dt, run.n_steps, run.n_fev,
-                         error(pneusim_figures(s), tight)))
-        for method in ("LSODA", "BDF", "Radau"):
-            dt, (fig, steps, nfev) = best(lambda m=method, r=rtol: lean_run(m, r),
-                                          max(1, args.repeat - 1))
-            rows.append((f"lean scipy {method}", rtol, dt, steps, nfev, error(fig, tight)))
+
+
+def pneusim_rows(rtol: float, tight: dict[str, float], repeat: int) -> list[Row]:
+    """``simulate()``, then the bare engine with each of its integrators, at ``rtol``."""
+    opt = pneusim.SolverOptions(rtol=rtol)
+    dt, res = best(lambda: pneusim.simulate(SYSTEM, TASK, opt), repeat)
+    rows = [("pneusim simulate()", rtol, dt, res.n_steps, res.n_fev,
+             error(pneusim_figures(res.summary), tight))]
+    for scheme in SCHEMES:
+        o = pneusim.SolverOptions(rtol=rtol, scheme=scheme)
+        dt, run = best(lambda o=o: integrate(SYSTEM, TASK, o, record=False), repeat)
+        s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
+        name = "pneusim engine" if scheme == DEFAULT_SCHEME else f"engine {scheme}"
+        rows.append((name, rtol, dt, run.n_steps, run.n_fev, error(pneusim_figures(s), tight)))
+    return rows
+
+
+def print_table(rows: list[Row]) -> pd.DataFrame:
+    """Print the runs with their times in ms and over the default engine's; returns them."""
     table = pd.DataFrame(rows, columns=["run", "rtol", "time_s", "steps", "evals",
                                         "max_error_%"])
     table["time_ms"] = 1e3 * table.pop("time_s")
     for _, group in table.groupby("rtol", sort=False):
         engine = group[group.run == "pneusim engine"].time_ms.iloc[0]
         table.loc[group.index, "time / engine"] = group.time_ms / engine
-    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+    return table
+
+
+def main() -> None:
+    """Run everything and print the table."""
+    repeat = start(__doc__.splitlines()[0])
+    tight = tight_figures()
+    rows: list[Row] = []
+    for rtol in RTOLS:
+        rows += pneusim_rows(rtol, tight, repeat)
+        for method in ("LSODA", "BDF", "Radau"):
+            dt, (fig, steps, nfev) = best(lambda m=method, r=rtol: lean_run(m, r),
+                                          max(1, repeat - 1))
+            rows.append((f"lean scipy {method}", rtol, dt, steps, nfev, error(fig, tight)))
+    table = print_table(rows)
     for rtol, group in table.groupby("rtol", sort=False):
         lean = group[group.run.str.startswith("lean")]
         sim = group[group.run == "pneusim simulate()"].time_ms.iloc[0]
