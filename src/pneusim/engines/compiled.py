@@ -245,20 +245,11 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 y_fail[:] = y
                 break
             gh = gamma * h
+            ok = True
             if h != h_matrix:
                 h_matrix = h
-                if not esdirk.newton_matrix(J, gh, LU, piv, C):
-                    # singular: as a failed Newton, a fresh Jacobian first, then a shorter step
-                    n_rej += 1
-                    if not fresh:
-                        esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
-                        n_fev += N_DYN
-                        n_jev += 1
-                        fresh = True
-                    else:
-                        h *= 0.25
-                    h_matrix = -1.0
-                    continue
+                # a singular matrix is handled as a failed Newton, below
+                ok = esdirk.newton_matrix(J, gh, LU, piv, C)
             # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
             # B_i = y + h sum_{j<i} a_ij K_j; predictor: Euler for the first, then the
             # quadratic through y, f0 and the last stage Z_{i-1} ---
@@ -267,8 +258,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 K[0, i] = f0[i]
                 z[i] = y[i] + c_st[1] * h * f0[i]
             iters = 0
-            ok = True
             for st in range(1, n_st):
+                if not ok:
+                    break
                 cq = (c_st[st] / c_st[st - 1]) ** 2 if st > 1 else 0.0
                 for i in range(NY):
                     s_i = 0.0
@@ -282,13 +274,13 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                                        C, wt, fz, out, r, delta)
                 iters += it
                 n_fev += it
-                if not ok:
-                    break
-                # The stage's slope from its own equation, which the converged stage
-                # satisfies: no evaluation
-                for i in range(NY):
-                    K[st, i] = (z[i] - b[i]) / gh
-            if not ok:  # Newton failed: a fresh Jacobian first, then a shorter step
+                if ok:
+                    # The stage's slope from its own equation, which the converged stage
+                    # satisfies: no evaluation
+                    for i in range(NY):
+                        K[st, i] = (z[i] - b[i]) / gh
+            if not ok:  # Newton failed (or its matrix was singular): a fresh Jacobian first,
+                # then a shorter step
                 n_rej += 1
                 iv[J_NNEWT] += 1
                 if not fresh:
