@@ -19,7 +19,7 @@ import math
 
 from ._jit import jitable
 from .orifice import iso_flow_gradient, subsonic_factor
-from .tubes import valve_node_flows
+from .tubes import narrow_bracket, valve_node_flows
 
 
 @jitable
@@ -116,13 +116,8 @@ def cushion_node(P: float, T: float, C_c: float, b_c: float, line: bool, c_arr: 
             g = q_e - q_s
             dg = -dq
         f = q_c - g
-        if f == 0.0:
-            break
-        if f > 0.0:
-            lo = p
-        else:
-            hi = p
-        if hi - lo <= 1e-13 * hi:
+        lo, hi, done = narrow_bracket(p, f, lo, hi, 1e-13)
+        if done:
             break
         df = dq_c - dg
         p_new = p - f / df if df < 0.0 else 0.5 * (lo + hi)

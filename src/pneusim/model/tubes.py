@@ -216,6 +216,23 @@ def valve_node_flows(p: float, law: int, A_sup: float, A_ex: float, c_f: float, 
 
 
 @jitable
+def narrow_bracket(p: float, f: float, lo: float, hi: float, tol: float
+                   ) -> tuple[float, float, bool]:
+    """The bracket ``[lo, hi]`` of a falling ``f``'s root, after its value ``f`` at ``p``.
+
+    Returns ``(lo, hi, done)``: ``done`` where ``f`` is zero or the bracket is narrower than
+    ``tol hi``. The node solvers' safeguarded Newton iterations share it.
+    """
+    if f == 0.0:
+        return lo, hi, True
+    if f > 0.0:
+        lo = p
+    else:
+        hi = p
+    return lo, hi, hi - lo <= tol * hi
+
+
+@jitable
 def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float, c_f: float,
                    C_sup: float, C_ex: float, b_sup: float, b_ex: float, m: float, Ps: float,
                    Ts: float, Pa: float, Ta: float, T_line: float, kappa: float, R: float,
@@ -270,13 +287,8 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
     # steps are bounded by the bracket alone).
     dx = dx_old = 2.0 * (hi - lo)
     for _ in range(200):
-        if f == 0.0:
-            break
-        if f > 0.0:
-            lo = p
-        else:
-            hi = p
-        if hi - lo <= tol * hi:
+        lo, hi, done = narrow_bracket(p, f, lo, hi, tol)
+        if done:
             break
         df = Zc * dq - 1.0 if q > cap else -1.0
         step = -f / df
