@@ -54,7 +54,7 @@ def test_a_tableau_has_its_orders_and_shape(name):
 
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
-def test_a_scheme_is_a_stable_and_l_stable(name):
+def test_each_scheme_is_stable_on_the_imaginary_axis_and_l_stable(name):
     A = SCHEMES[name].A
     b = A[-1]
     # A-stable: |R| <= 1 on the imaginary axis; L-stable: R -> 0 far out on the left

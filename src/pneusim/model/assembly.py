@@ -208,20 +208,13 @@ def bridge_ramp_end(d: np.ndarray, k: Constants) -> float:
 def piston_forces(y: np.ndarray, v: float, k: Constants) -> tuple[float, float, float]:
     """``(F_net, F_s, F_c)`` of the piston at state ``y`` and velocity ``v``, N.
 
-    :func:`net_piston_force` and the static and sliding friction of
+    Every force on the piston but Coulomb friction, and the static and sliding friction of
     :func:`pneusim.model.friction.levels`, from one reading of the chamber pressures.
     """
     P1, _, P2, _, _, _ = chamber_states(y, k)
     F_net = cylinder.net_force(P1, P2, v, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
     F_s, F_c = friction.levels(k.f_law, v, P1, P2, k.Pa, k.F_stick, k.F_slip, k.v_st, k.c_pf)
     return F_net, F_s, F_c
-
-
-@jitable
-def net_piston_force(y: np.ndarray, v: float, k: Constants) -> float:
-    """Every force on the piston but Coulomb friction at state ``y`` and velocity ``v``, N."""
-    P1, _, P2, _, _, _ = chamber_states(y, k)
-    return cylinder.net_force(P1, P2, v, k.Pa, k.A1, k.A2, k.Ar, k.beta, k.F_L)
 
 
 @jitable
