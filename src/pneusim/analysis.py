@@ -94,9 +94,7 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     options = SolverOptions() if options is None else options
     check_rows(scenario, options)
     run = integrate(system, scenario, options, progress=progress)
-    df = layout.timeseries(layout.Rows(np.array(run.rows_t), np.array(run.rows_y),
-                                       np.array(run.rows_o), np.array(run.rows_d),
-                                       np.array(run.rows_step), run.k, len(scenario.steps)))
+    df = layout.timeseries(run.rows)
     summary = summarise(system, scenario, run.steps, run.y0, run.y, df)
     samples = pd.DataFrame(run.samples, columns=list(SAMPLE_COLUMNS)) if run.samples else None
     return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),

@@ -112,11 +112,17 @@ ENTRY_POINTS: list[Any] = []
 passed to :func:`ready` before it is called."""
 
 
-def compiled(*, entry: bool = False, **options: Any) -> Callable[[Callable[..., Any]], Any]:
+def compiled(*, entry: bool = False, borrows: bool = False,
+             **options: Any) -> Callable[[Callable[..., Any]], Any]:
     """``numba.njit`` with caching under :data:`CACHE_DIR` only (or none at all).
 
     ``entry``: the function is called from Python (see :func:`will_compile`).
+    ``borrows``: the function only reads and writes the arrays it is given (it makes, keeps
+    and returns none), so it is compiled without reference counting, as the model's
+    functions are (:func:`pneusim.model._jit.jitable`).
     """
+    if borrows:
+        options["_nrt"] = False
 
     def wrap(f: Callable[..., Any]) -> Any:
         saved = numba_config.CACHE_DIR

@@ -32,9 +32,19 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model import assembly, friction
-from ..model.layout import N_DYN, ND, NO, NY, STATE_OK, keep_chambers_between, state_problem
+from ..model.layout import (
+    N_DYN,
+    N_REC,
+    NO,
+    NY,
+    REC_T,
+    STATE_OK,
+    Rows,
+    keep_chambers_between,
+    state_problem,
+)
 from . import esdirk, rules
-from .buffers import record, record_span, store_waves
+from .buffers import record, record_span, room_for_rows, room_for_waves, rows_due, store_waves
 from .cache import compiled, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
 from .interrupts import CHUNK, Guard
@@ -66,7 +76,7 @@ class Tolerances(NamedTuple):
     max_steps: int
 
 
-@compiled()
+@compiled(borrows=True)
 def events(y, k, d, sig, sign, thr, g):
     """Event functions in state ``y``: the bodies', then the step's condition.
 
@@ -79,7 +89,7 @@ def events(y, k, d, sig, sign, thr, g):
         g[N_EV - 1] = friction.INACTIVE
 
 
-@compiled()
+@compiled(borrows=True)
 def first_switch(t, h, t1, y, f0, y1, f1, k, d, sig, sign, thr, g_old, g_new, g_tmp, ye):
     """The earliest event crossing zero within the step ``(t, t1]``: ``(event, s)``.
 
@@ -122,7 +132,7 @@ def first_switch(t, h, t1, y, f0, y1, f1, k, d, sig, sign, thr, g_old, g_new, g_
     return ie, s_best
 
 
-@compiled()
+@compiled(borrows=True)
 def make_switch(ie, y, ye, k, d, sig, sign, thr, level, g):
     """Put the run in its state ``ye`` after event ``ie`` (``g`` is scratch).
 
@@ -141,12 +151,12 @@ def make_switch(ie, y, ye, k, d, sig, sign, thr, level, g):
     return sig >= 0 and g[N_EV - 1] >= 0.0 and (level or g_pre < 0.0)
 
 
-@compiled()
-def send_waves(t, y, k, d, ht, hw, hn, tau_keep, dy, out, waves):
-    """Store the waves the tubes send at ``(t, y)``; returns ``(ht, hw, hn)``."""
+@compiled(borrows=True)
+def send_waves(t, y, k, d, ht, hw, hn, dy, out, waves):
+    """Store the waves the tubes send at ``(t, y)`` (room made first); returns the count."""
     assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
     assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
-    return store_waves(t, ht, hw, hn, waves, tau_keep)
+    return store_waves(t, ht, hw, hn, waves)
 
 
 @compiled(entry=True, nogil=True)
@@ -365,11 +375,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     y_fail[:] = ye
                     break
                 if record_rows:
-                    rec, nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw,
-                                                   hn, step, dt_out, n_out, rec, nrec, yp,
-                                                   dy, out)
+                    rec = room_for_rows(rec, nrec, rows_due(te, dt_out, n_out))
+                    nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                              dt_out, n_out, rec, nrec, yp, dy, out)
                 if k.has_tube:
-                    ht, hw, hn = send_waves(te, ye, k, d, ht, hw, hn, tau_keep, dy, out, waves)
+                    ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
+                    hn = send_waves(te, ye, k, d, ht, hw, hn, dy, out, waves)
                 same_time = rules.same_time_events(te, t_last_event, same_time)
                 t_last_event = te
                 if same_time > rules.MAX_SAME_TIME_EVENTS:
@@ -385,14 +396,15 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 continue
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
             if record_rows:
-                rec, nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn,
-                                               step, dt_out, n_out, rec, nrec, yp, dy,
-                                               out)
+                rec = room_for_rows(rec, nrec, rows_due(t1, dt_out, n_out))
+                nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                          dt_out, n_out, rec, nrec, yp, dy, out)
             if k.has_tube:
+                ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
                 if t1 != t + h:  # snapped to the bound: the waves sent there
-                    ht, hw, hn = send_waves(t1, y1, k, d, ht, hw, hn, tau_keep, dy, out, waves)
+                    hn = send_waves(t1, y1, k, d, ht, hw, hn, dy, out, waves)
                 else:  # waves holds the waves sent at t + h, from the check above
-                    ht, hw, hn = store_waves(t1, ht, hw, hn, waves, tau_keep)
+                    hn = store_waves(t1, ht, hw, hn, waves)
             t = t1
             for i in range(NY):
                 y[i] = y1[i]
@@ -438,9 +450,10 @@ def record_point(k, y, d, sv, iv, ht, hw, step, rec):
     """Record the present point unless it is recorded already; returns the records."""
     nrec = iv[J_NREC]
     t = sv[S_T]
-    if nrec == 0 or rec[0][nrec - 1] < t:
-        rec, nrec = record(t, y, k, d, ht, hw, iv[J_HN], step, rec, nrec, np.empty(NY),
-                           np.empty(NO))
+    if nrec == 0 or rec[nrec - 1, REC_T] < t:
+        rec = room_for_rows(rec, nrec, 1)
+        nrec = record(t, y, k, d, ht, hw, iv[J_HN], step, rec, nrec, np.empty(NY),
+                      np.empty(NO))
         iv[J_NREC] = nrec
     return rec
 
@@ -476,8 +489,10 @@ class CompiledRun:
         with Guard(self.options.max_seconds, self.cancel) as self.guard:
             recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
         nrec = int(self.iv[J_NREC])
-        self.rows_t, self.rows_y, self.rows_o, self.rows_d, self.rows_step = (
-            a[:nrec] for a in self.rec)
+        rec = self.rec[:nrec]
+        if self.rec.shape[0] > nrec + nrec // 4:  # the rows only: not the room left to grow
+            rec = rec.copy()
+        self.rows = Rows.from_records(rec, self.k, len(self.setup.scenario.steps))
         self.n_steps = int(self.iv[J_NSTEPS])
         self.n_events = int(self.iv[J_NEVENTS])
         self.n_fev = int(self.iv[J_NFEV])
@@ -506,8 +521,7 @@ class CompiledRun:
         self.iv[J_HN] = 1
         self.iv[J_NOUT] = 1
         cap = 1024 if self.record else 1
-        self.rec = (np.empty(cap), np.empty((cap, NY)), np.empty((cap, NO)),
-                    np.empty((cap, ND)), np.empty(cap, dtype=np.int64))
+        self.rec = np.empty((cap, N_REC))
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
                       np.zeros(N_DYN, dtype=np.int64), np.empty((NY - N_DYN, N_DYN)),

@@ -107,7 +107,7 @@ SCHEMES: dict[str, Scheme] = {
 """The schemes by name (coefficients as published, see the module's text)."""
 
 
-@compiled()
+@compiled(borrows=True)
 def wnorm(v: np.ndarray, w: np.ndarray) -> float:
     """Root-mean-square norm of ``v`` weighted by ``w``."""
     s = 0.0
@@ -117,7 +117,7 @@ def wnorm(v: np.ndarray, w: np.ndarray) -> float:
     return math.sqrt(s / v.size)
 
 
-@compiled()
+@compiled(borrows=True)
 def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
     """Forward-difference Jacobian of the right-hand side over the feedback states."""
     for j in range(NY):
@@ -131,7 +131,7 @@ def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
         yp[j] = y[j]
 
 
-@compiled()
+@compiled(borrows=True)
 def newton_matrix(J, gh, LU, piv, C):
     """LU factors of ``I - gh J`` (``gh = gamma h``), by its block form.
 
@@ -151,7 +151,7 @@ def newton_matrix(J, gh, LU, piv, C):
     return ok
 
 
-@compiled()
+@compiled(borrows=True)
 def lu_factor(a, piv):
     """Doolittle LU factors of the square ``a`` in place, rows pivoted; False if singular.
 
@@ -184,7 +184,7 @@ def lu_factor(a, piv):
     return True
 
 
-@compiled()
+@compiled(borrows=True)
 def solve(LU, piv, C, r, x):
     """``x = (I - gamma h J)^-1 r`` with the stored LU factors and block."""
     for i in range(N_DYN):
@@ -211,7 +211,7 @@ def solve(LU, piv, C, r, x):
         x[N_DYN + i] = s
 
 
-@compiled()
+@compiled(borrows=True)
 def hermite(s, h, y0, f0, y1, f1, out):
     """Cubic Hermite interpolant at ``t0 + s h`` (bodies at rest stay exactly put)."""
     s2 = s * s
@@ -225,7 +225,7 @@ def hermite(s, h, y0, f0, y1, f1, out):
     keep_resting_positions(out, y0, f0, f1)
 
 
-@compiled()
+@compiled(borrows=True)
 def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, r, delta):
     """Solve ``x = b + gh f(ts, x)`` by simplified Newton, in place; ``(converged, iters)``.
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model import assembly, friction
-from ..model.layout import N_DYN, NO, NY, STATE_OK, STATE_PROBLEMS, state_problem
+from ..model.layout import N_DYN, NO, NY, STATE_OK, STATE_PROBLEMS, Rows, state_problem
 from ..model.tubes import WaveHistory
 from . import rules
 from .driver import CompiledCondition, Sample, StepRecord, condition_jumped, drive
@@ -93,6 +93,9 @@ class ScipyRun:
         """
         self.deadline = time.monotonic() + self.opt.max_seconds
         drive(self, self.system, self.setup.scenario)
+        self.rows = Rows(np.array(self.rows_t), np.array(self.rows_y), np.array(self.rows_o),
+                         np.array(self.rows_d), np.array(self.rows_step, dtype=np.int64),
+                         self.k, len(self.setup.scenario.steps))
         return self
 
     # --- model calls -----------------------------------------------------------------

@@ -25,5 +25,13 @@ except ImportError:  # pragma: no cover
 
 
 def jitable(f: F) -> F:
-    """Mark ``f`` as callable from compiled code; from Python it stays ``f`` itself."""
-    return _register(f)
+    """Mark ``f`` as callable from compiled code; from Python it stays ``f`` itself.
+
+    Compiled without numba's reference counting (``_nrt=False``): a model function only
+    reads and writes the arrays it is given, never makes, keeps or returns one, so the
+    counts its caller holds suffice. Counted, every call would add and take one reference
+    per array argument, each an atomic operation, which on this model's many small calls
+    took a large share of the engine's time; a function that tried to allocate an array
+    would fail to compile, not leak.
+    """
+    return _register(_nrt=False)(f) if HAVE_NUMBA else f

@@ -117,6 +117,16 @@ NO = len(OUTPUTS)
  O_FNET, O_V1, O_V2, O_P1, O_T1, O_P2, O_T2, O_TV1, O_TV2, O_TC1, O_TC2, O_PC1,
  O_PC2) = range(NO)
 
+REC_T = 0
+REC_Y = 1
+REC_O = REC_Y + NY
+REC_D = REC_O + NO
+REC_STEP = REC_D + ND
+N_REC = REC_STEP + 1
+"""A recorded row of the compiled engine, one array: the time, the state, the outputs, the
+discrete state and the step count (a float, exact for any count a run reaches), from these
+columns on (:meth:`Rows.from_records`)."""
+
 SIGNALS = ("x", "v", "speed", "P1", "P2", "dP", "x_s")
 """The signals a step's condition can read (see :mod:`pneusim.scenario`), in order."""
 SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNALS)}
@@ -264,6 +274,13 @@ class Rows(NamedTuple):
     """The run's constants (:class:`pneusim.model.constants.Constants`)."""
     steps_per_cycle: int = 1
 
+    @classmethod
+    def from_records(cls, rec: np.ndarray, k: Any, steps_per_cycle: int = 1) -> Rows:
+        """The rows of a record array (one row per record, columns from :data:`REC_T`)."""
+        return cls(rec[:, REC_T], rec[:, REC_Y:REC_O], rec[:, REC_O:REC_D],
+                   rec[:, REC_D:REC_STEP], rec[:, REC_STEP].astype(np.int64), k,
+                   steps_per_cycle)
+
 
 def _tube_air(r: Rows, tube: int) -> np.ndarray:
     """Air held in tube 1 or 2: its content at rest at the start plus what entered since."""
@@ -352,4 +369,7 @@ COLUMNS: dict[str, tuple[str, str]] = {n: (u, m) for n, (u, m, _) in COLUMNS_REA
 
 def timeseries(rows: Rows) -> pd.DataFrame:
     """The time series of a run (:data:`COLUMNS`) from its recorded rows."""
-    return pd.DataFrame({name: read(rows) for name, (_, _, read) in COLUMNS_READ.items()})
+    # copy=False: each column keeps the array it was read into, not one block copied from
+    # them all (the rows are the run's own, and pandas copies a column on write)
+    return pd.DataFrame({name: read(rows) for name, (_, _, read) in COLUMNS_READ.items()},
+                        copy=False)
