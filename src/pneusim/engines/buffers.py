@@ -34,10 +34,8 @@ def room_for_waves(t, ht, hw, hn, tau_keep):
     """Room in the history for one more entry at ``t``: trimmed, or grown when it is full.
 
     Trimming keeps the last point before ``t - tau_keep`` and everything after it.
-    Returns ``(ht, hw, hn)``.
+    Returns ``(ht, hw, hn)``; called when the history is full.
     """
-    if hn < ht.size:
-        return ht, hw, hn
     i0 = 0
     while i0 + 1 < hn and ht[i0 + 1] <= t - tau_keep:
         i0 += 1

@@ -374,12 +374,15 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     sv[S_TFAIL] = te
                     y_fail[:] = ye
                     break
-                if record_rows:
-                    rec = room_for_rows(rec, nrec, rows_due(te, dt_out, n_out))
+                if record_rows and n_out * dt_out <= te:
+                    due = rows_due(te, dt_out, n_out)
+                    if nrec + due > rec.shape[0]:
+                        rec = room_for_rows(rec, nrec, due)
                     nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
                                               dt_out, n_out, rec, nrec, yp, dy, out)
                 if k.has_tube:
-                    ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
+                    if hn == ht.size:
+                        ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
                     hn = send_waves(te, ye, k, d, ht, hw, hn, dy, out, waves)
                 same_time = rules.same_time_events(te, t_last_event, same_time)
                 t_last_event = te
@@ -395,12 +398,15 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 switched = True
                 continue
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
-            if record_rows:
-                rec = room_for_rows(rec, nrec, rows_due(t1, dt_out, n_out))
+            if record_rows and n_out * dt_out <= t1:
+                due = rows_due(t1, dt_out, n_out)
+                if nrec + due > rec.shape[0]:
+                    rec = room_for_rows(rec, nrec, due)
                 nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
                                           dt_out, n_out, rec, nrec, yp, dy, out)
             if k.has_tube:
-                ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
+                if hn == ht.size:
+                    ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
                 if t1 != t + h:  # snapped to the bound: the waves sent there
                     hn = send_waves(t1, y1, k, d, ht, hw, hn, dy, out, waves)
                 else:  # waves holds the waves sent at t + h, from the check above

@@ -270,10 +270,11 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
     if k.has_tube:
         N = k.n_seg
         tq = t - k.tau
-        c1v = tubes.wave_at(ht, hw, hn, tq, N)
-        c1c = tubes.wave_at(ht, hw, hn, tq, N - 1)
-        c2v = tubes.wave_at(ht, hw, hn, tq, 3 * N)
-        c2c = tubes.wave_at(ht, hw, hn, tq, 3 * N - 1)
+        lo, hi, frac = tubes.wave_bracket(ht, hn, tq)  # one search for the four waves
+        c1v = tubes.wave_in(hw, lo, hi, frac, N)
+        c1c = tubes.wave_in(hw, lo, hi, frac, N - 1)
+        c2v = tubes.wave_in(hw, lo, hi, frac, 3 * N)
+        c2c = tubes.wave_in(hw, lo, hi, frac, 3 * N - 1)
         q1 = tubes.chamber_end_flow(c1c, P1, k.Zc)
         q2 = tubes.chamber_end_flow(c2c, P2, k.Zc)
         # A closed cushion: air leaves only through its needle (it enters by the check valve).
@@ -477,17 +478,18 @@ def emitted_waves(t: float, k: Constants, ht: np.ndarray, hw: np.ndarray, hn: in
     N = k.n_seg
     tq = t - k.tau
     T_line = k.T_w
+    lo, hi, frac = tubes.wave_bracket(ht, hn, tq)  # one search for every wave
     for tube in range(2):
         o = 2 * N * tube
         q_line = (out[O_QSUP1] - out[O_QEX1]) if tube == 0 else (out[O_QSUP2] - out[O_QEX2])
         q_ch = out[O_QIN1] if tube == 0 else out[O_QIN2]
-        c_valve = tubes.wave_at(ht, hw, hn, tq, o + N)
-        c_chamber = tubes.wave_at(ht, hw, hn, tq, o + N - 1)
+        c_valve = tubes.wave_in(hw, lo, hi, frac, o + N)
+        c_chamber = tubes.wave_in(hw, lo, hi, frac, o + N - 1)
         w[o] = c_valve + 2.0 * k.Zc * q_line
         w[o + 2 * N - 1] = c_chamber - 2.0 * k.Zc * q_ch
         for j in range(N - 1):
-            c_left = tubes.wave_at(ht, hw, hn, tq, o + j)
-            c_right = tubes.wave_at(ht, hw, hn, tq, o + N + j + 1)
+            c_left = tubes.wave_in(hw, lo, hi, frac, o + j)
+            c_right = tubes.wave_in(hw, lo, hi, frac, o + N + j + 1)
             qj = tubes.junction_flow(c_left, c_right, k.Zc, N - 1, k.L_t, k.D_t, k.A_t, k.mu,
                                      k.R, T_line, k.Re_lam, k.Re_turb)
             w[o + N + j] = c_left - 2.0 * k.Zc * qj

@@ -310,15 +310,16 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
 
 
 @jitable
-def wave_at(ts: np.ndarray, ws: np.ndarray, n: int, t: float, k: int) -> float:
-    """Wave ``k`` sent at time ``t``, interpolated linearly in a history, Pa.
+def wave_bracket(ts: np.ndarray, n: int, t: float) -> tuple[int, int, float]:
+    """Where time ``t`` lies in a history's times ``ts[:n]`` (increasing): ``(lo, hi, frac)``.
 
-    ``ts[:n]`` are the stored times (increasing), ``ws[:n, k]`` the waves. Before the first
-    time the first waves hold (the line at rest). A time past the last stored one is an
-    error: no step may read a future value.
+    The wave sent at ``t`` is ``ws[lo] + frac (ws[hi] - ws[lo])`` (:func:`wave_in`), the
+    same bracket for every wave sent at that time. Before the first time the first waves
+    hold (the line at rest): ``(0, 0, 0)``. A time past the last stored one is an error: no
+    step may read a future value.
     """
     if t <= ts[0]:
-        return ws[0, k]
+        return 0, 0, 0.0
     last = ts[n - 1]
     if t >= last:
         if t > last * (1.0 + 1e-12) + 1e-15:
@@ -326,7 +327,7 @@ def wave_at(ts: np.ndarray, ws: np.ndarray, n: int, t: float, k: int) -> float:
                 "transport delay: a wave past the last computed time was asked for "
                 "(a step longer than the delay)"
             )
-        return ws[n - 1, k]
+        return n - 1, n - 1, 0.0
     lo = 0
     hi = n - 1
     while hi - lo > 1:
@@ -335,8 +336,24 @@ def wave_at(ts: np.ndarray, ws: np.ndarray, n: int, t: float, k: int) -> float:
             lo = mid
         else:
             hi = mid
-    frac = (t - ts[lo]) / (ts[hi] - ts[lo])
+    return lo, hi, (t - ts[lo]) / (ts[hi] - ts[lo])
+
+
+@jitable
+def wave_in(ws: np.ndarray, lo: int, hi: int, frac: float, k: int) -> float:
+    """Wave ``k`` at the bracket ``(lo, hi, frac)`` of :func:`wave_bracket`, Pa."""
     return ws[lo, k] + frac * (ws[hi, k] - ws[lo, k])
+
+
+@jitable
+def wave_at(ts: np.ndarray, ws: np.ndarray, n: int, t: float, k: int) -> float:
+    """Wave ``k`` sent at time ``t``, interpolated linearly in a history, Pa.
+
+    ``ts[:n]`` are the stored times (increasing), ``ws[:n, k]`` the waves
+    (:func:`wave_bracket`, :func:`wave_in`).
+    """
+    lo, hi, frac = wave_bracket(ts, n, t)
+    return wave_in(ws, lo, hi, frac, k)
 
 
 class WaveHistory:
