@@ -160,8 +160,8 @@ def send_waves(t, y, k, d, ht, hw, hn, dy, out, waves):
 
 
 @compiled(entry=True, nogil=True)
-def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows, rec,
-                   carry, pause_at, y_fail):
+def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows,
+                   record_here, rec, carry, pause_at, y_fail):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
 
     The condition ``cond = (signal, sign, threshold, level)`` is ``sign (s - threshold) >=
@@ -176,6 +176,10 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     Jacobian, the Newton matrix's factors, the event values) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
+
+    ``record_here``: record the present point (when rows are kept and it is not recorded
+    already) and return, integrating nothing. The one entry point does both, so that the
+    model is compiled once, not once more for a recorder of its own.
 
     Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
     arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
@@ -216,6 +220,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     g_new = np.empty(N_EV)
     g_tmp = np.empty(N_EV)
     waves = np.empty(hw.shape[1])
+    if record_here:
+        nrec = iv[J_NREC]
+        if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
+            rec = room_for_rows(rec, nrec, 1)
+            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out)
+        return OK, False, ht, hw, rec
     status = OK
     hit = False
     resume = iv[J_RESUME] == 1
@@ -232,7 +242,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 t = t_bound
                 continue
             # --- (re)start: slope, Jacobian and event values at the present point ---
-            assembly.evaluate(t, y, k, d, ht, hw, hn, f0, out)
+            esdirk.slope(t, y, k, d, ht, hw, hn, f0, out)
             esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
             n_fev += 1 + N_DYN
             n_jev += 1
@@ -305,7 +315,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             for i in range(NY):  # stiffly accurate: the step's end is the last stage
                 y1[i] = z[i]
             assembly.hold_still(y1, y, d)
-            assembly.evaluate(t + h, y1, k, d, ht, hw, hn, f1, out)
+            esdirk.slope(t + h, y1, k, d, ht, hw, hn, f1, out)
             n_fev += 1
             # --- error norm: h sum_j e_j K_j (the last slope evaluated at the step's end),
             # filtered through the Newton matrix, weighted by the tolerances ---
@@ -451,19 +461,6 @@ def set_commands(t, y, d, k, u, bridge):
     assembly.set_commands(t, y, d, k, u, bridge)
 
 
-@compiled(entry=True)
-def record_point(k, y, d, sv, iv, ht, hw, step, rec):
-    """Record the present point unless it is recorded already; returns the records."""
-    nrec = iv[J_NREC]
-    t = sv[S_T]
-    if nrec == 0 or rec[nrec - 1, REC_T] < t:
-        rec = room_for_rows(rec, nrec, 1)
-        nrec = record(t, y, k, d, ht, hw, iv[J_HN], step, rec, nrec, np.empty(NY),
-                      np.empty(NO))
-        iv[J_NREC] = nrec
-    return rec
-
-
 class CompiledRun:
     """A run on the compiled engine, shaped like the scipy engine's for the analysis."""
 
@@ -558,8 +555,10 @@ class CompiledRun:
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
-            self.rec = self._call(record_point, self.k, self.y, self.d, self.sv, self.iv,
-                                  self.ht, self.hw, self.step_index, self.rec)
+            _, _, self.ht, self.hw, self.rec = self._call(
+                integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                (-1, 0.0, 0.0, False), self.t, self.step_index, self.tol, self.scheme, True,
+                True, self.rec, self.carry, 0, self.y_fail)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
                 level: bool = False) -> bool:
@@ -573,8 +572,7 @@ class CompiledRun:
                 status, hit, self.ht, self.hw, self.rec = self._call(
                     integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
-                    self.record,
-                    self.rec, self.carry, mark[1] + CHUNK, self.y_fail)
+                    self.record, False, self.rec, self.carry, mark[1] + CHUNK, self.y_fail)
             except (RuntimeError, ArithmeticError, ValueError) as exc:
                 # raised inside the compiled code (a division by zero): the time and state
                 # are those of the last accepted step

@@ -118,6 +118,17 @@ def wnorm(v: np.ndarray, w: np.ndarray) -> float:
 
 
 @compiled(borrows=True)
+def slope(t, y, k, d, ht, hw, hn, f, out):
+    """The right-hand side ``f`` (and the outputs ``out``) at ``(t, y)``.
+
+    :func:`pneusim.model.assembly.evaluate` called through a compiled function that borrows
+    its arrays, as every other caller of the model is: called from the integrator's loop
+    itself, which counts references, numba would compile the whole model a second time.
+    """
+    assembly.evaluate(t, y, k, d, ht, hw, hn, f, out)
+
+
+@compiled(borrows=True)
 def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
     """Forward-difference Jacobian of the right-hand side over the feedback states."""
     for j in range(NY):
