@@ -48,8 +48,10 @@ def room_for_waves(t, ht, hw, hn, tau_keep):
         return ht, hw, m
     ht2 = np.empty(2 * ht.size)
     hw2 = np.empty((2 * ht.size, hw.shape[1]))
-    ht2[:hn] = ht[:hn]
-    hw2[:hn, :] = hw[:hn, :]
+    for i in range(hn):  # loops, not slices: see copy_rows
+        ht2[i] = ht[i]
+        for j in range(hw.shape[1]):
+            hw2[i, j] = hw[i, j]
     return ht2, hw2, hn
 
 
@@ -69,6 +71,18 @@ def store_waves(t, ht, hw, hn, w):
     return hn + 1
 
 
+@compiled(borrows=True)
+def copy_rows(a, n, to):
+    """``to[:n] = a[:n]`` for 2-d arrays, written as loops.
+
+    A slice assignment compiles numba's shape checks and their error paths: seconds of a
+    first compile.
+    """
+    for i in range(n):
+        for j in range(a.shape[1]):
+            to[i, j] = a[i, j]
+
+
 @compiled()
 def room_for_rows(rec, nrec, n):
     """The record array with room for ``n`` rows after its first ``nrec`` (grown if not)."""
@@ -78,7 +92,7 @@ def room_for_rows(rec, nrec, n):
     while size < nrec + n:
         size *= 2
     grown = np.empty((size, N_REC))
-    grown[:nrec] = rec[:nrec]
+    copy_rows(rec, nrec, grown)
     return grown
 
 

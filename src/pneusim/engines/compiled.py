@@ -152,6 +152,17 @@ def make_switch(ie, y, ye, k, d, sig, sign, thr, level, g):
 
 
 @compiled(borrows=True)
+def copy_state(y, to):
+    """``to[:] = y``, written as a loop.
+
+    A slice assignment compiles numba's shape checks and their error paths: seconds of a
+    first compile, for a copy of 20 numbers.
+    """
+    for i in range(NY):
+        to[i] = y[i]
+
+
+@compiled(borrows=True)
 def send_waves(t, y, k, d, ht, hw, hn, dy, out, waves):
     """Store the waves the tubes send at ``(t, y)`` (room made first); returns the count."""
     assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
@@ -262,7 +273,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             if h <= 1e-14 * max(1.0, abs(t)):
                 status = rules.E_STEPSIZE
                 sv[S_TFAIL] = t
-                y_fail[:] = y
+                copy_state(y, y_fail)
                 break
             gh = gamma * h
             ok = True
@@ -358,7 +369,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 status = rules.E_MAXSTEPS
             if status != OK:
                 sv[S_TFAIL] = t + h
-                y_fail[:] = y1
+                copy_state(y1, y_fail)
                 break
             n_steps += 1
             t1 = t + h
@@ -382,7 +393,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 status = state_problem(ye)
                 if status != OK:
                     sv[S_TFAIL] = te
-                    y_fail[:] = ye
+                    copy_state(ye, y_fail)
                     break
                 if record_rows and n_out * dt_out <= te:
                     due = rows_due(te, dt_out, n_out)
@@ -399,7 +410,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if same_time > rules.MAX_SAME_TIME_EVENTS:
                     status = rules.E_CHATTER
                     sv[S_TFAIL] = te
-                    y_fail[:] = ye
+                    copy_state(ye, y_fail)
                     break
                 iv[J_NEVENTS] += 1
                 t = te
