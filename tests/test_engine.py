@@ -126,3 +126,39 @@ def test_scipy_lsoda_takes_the_longer_steps_the_tubes_allow_again():
     assert lsoda.n_steps < 5000
     for key in KEYS:
         assert lsoda.summary[key] == pytest.approx(ref.summary[key], rel=5e-3), key
+
+
+def test_a_chambers_error_weight_follows_its_pressure_in_its_present_volume():
+    # By hand: rtol 1e-6 on the reference cylinder. At the extended stop chamber 2 is
+    # pressed into its dead volume V02, where 30 rtol of the supply pressure is less air
+    # than atol (rtol times the whole cylinder's air); mid-stroke atol is the smaller.
+    from pneusim.engines import set_up
+    from pneusim.model import layout
+
+    system = pneusim.System()
+    setup = set_up(system, pneusim.reference_task(False), pneusim.SolverOptions(rtol=1e-6))
+    k, atol, rtol = setup.k, setup.atol, 1e-6
+    c, RT = system.cylinder, system.gas.R * system.chamber.T_w
+    c_v = system.gas.R / (system.gas.kappa - 1.0)
+    m_ref = system.supply.Ps * (c.V01 + c.V02 + c.A1 * c.L) / RT
+    assert atol[layout.I_M2] == pytest.approx(rtol * m_ref, rel=1e-12)
+    y = setup.y0.copy()
+    y[layout.I_X] = 0.5 * c.L
+    wt = np.empty_like(y)
+    layout.tolerance_weights(y, y, k, rtol, atol, wt)
+    a_m2 = layout.PRESSURE_SLACK * rtol * system.supply.Ps * c.V02 / RT
+    assert a_m2 < atol[layout.I_M2]
+    assert wt[layout.I_M2] == pytest.approx(a_m2 + rtol * abs(y[layout.I_M2]), rel=1e-12)
+    assert wt[layout.I_U2] == pytest.approx(a_m2 * c_v * system.chamber.T_w
+                                            + rtol * abs(y[layout.I_U2]), rel=1e-12)
+    for i in (layout.I_M1, layout.I_U1, layout.I_V, layout.I_MSUP1):
+        assert wt[i] == pytest.approx(atol[i] + rtol * abs(y[i]), rel=1e-12)
+    y[layout.I_X] = 0.0
+    layout.tolerance_weights(y, y, k, rtol, atol, wt)
+    assert wt[layout.I_M2] == pytest.approx(atol[layout.I_M2] + rtol * abs(y[layout.I_M2]),
+                                            rel=1e-12)
+    # over a step the smaller of the two ends' volumes counts
+    y1 = y.copy()
+    y1[layout.I_X] = 0.5 * c.L
+    layout.tolerance_weights(y, y1, k, rtol, atol, wt)
+    assert wt[layout.I_M2] == pytest.approx(a_m2 + rtol * abs(y[layout.I_M2]), rel=1e-12)

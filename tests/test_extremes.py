@@ -78,33 +78,37 @@ CATALOGUE = {"cylinder.D": 0.063, "cylinder.d": 0.02, "cylinder.L": 0.05,
              "valve.n_h": 24, "chamber.model": "isothermal", "tube.L_t": 0.0}
 
 
-@pytest.mark.parametrize("V0", [1e-8, 1e-6])
-@pytest.mark.parametrize("engine", ["compiled", "scipy"])
+@pytest.mark.parametrize(("engine", "V0"), [("compiled", 1e-9), ("compiled", 1e-8),
+                                             ("compiled", 1e-6), ("scipy", 1e-8),
+                                             ("scipy", 1e-6)])
 def test_a_near_zero_dead_volume_runs_in_seconds_and_matches_the_closed_form(engine, V0):
-    # A 63/20 x 50 mm cylinder behind a large valve, dead volumes down to 1e-8 m^3: the
-    # venting chamber holds 1e-8 kg, its pressure moves 8e12 Pa per kg. Once ground for
+    # A 63/20 x 50 mm cylinder behind a large valve, dead volumes down to 1e-9 m^3: the
+    # venting chamber holds 1e-9 kg, its pressure moves 8e13 Pa per kg. Once ground for
     # minutes (Newton failing step after step: the Jacobian's difference on the chamber's
-    # air straddled the orifice's linear region); now two cycles take well under a second.
+    # air straddled the orifice's linear region; then, with 1e-9 m^3, Newton converging on
+    # stages of negative pressure, held only to the whole cylinder's air); now two cycles
+    # take well under a second. The compiled engine holds each chamber's pressure to a
+    # bound of its own (layout.tolerance_weights) and meets the closed form to 1e-8 at
+    # rtol 1e-6; scipy's atol is the whole cylinder's air, so it runs at 1e-7.
     import time
 
-    # At rtol 1e-6 the second cycle's supply air lands 1e-7 to 2e-5 from the closed form
-    # (1e-8 m^3: a chamber that vents in a microsecond, with thousands of Newton failures),
-    # by the step sequence that rounding happens to give; at 1e-7 it holds to 5e-6.
+    rtol, rel = (1e-6, 1e-8) if engine == "compiled" else (1e-7, 1e-5)
     system = pneusim.System().with_overrides({**CATALOGUE, "cylinder.V01": V0,
                                               "cylinder.V02": V0})
     cycle = pneusim.reference_task(False, dwell=3.0).steps
     t0 = time.perf_counter()
     r = pneusim.simulate(system, Scenario("two", cycle + cycle),
-                         pneusim.SolverOptions(engine=engine, dt_out=0.01, rtol=1e-7))
+                         pneusim.SolverOptions(engine=engine, dt_out=0.01, rtol=rtol))
     assert time.perf_counter() - t0 < 60.0
     assert r.summary["completed"]
+    assert r.n_steps < 10_000
     # Isothermal, dwells long enough to equalise: each cycle fills chamber 1 from ambient
     # to supply at full extension, then chamber 2 likewise at full retraction.
     c, Pa, RT = system.cylinder, system.ambient.Pa, system.gas.R * system.chamber.T_w
     closed = (PS * (c.V01 + c.A1 * c.L) - Pa * c.V01 + PS * (c.V02 + c.A2 * c.L)
               - Pa * c.V02) / RT
     second = layout.supply_air(r.steps[7].y_end) - layout.supply_air(r.steps[3].y_end)
-    assert second == pytest.approx(closed, rel=1e-5)
+    assert second == pytest.approx(closed, rel=rel)
     assert balance(r) < 1e-9
 
 
@@ -117,3 +121,22 @@ def test_the_default_engine_runs_the_reference_task_with_near_zero_dead_volumes(
     assert fast["completed"] and ref["completed"]
     for key in ("extension_time_s", "retraction_time_s", "supply_air_kg"):
         assert fast[key] == pytest.approx(ref[key], rel=2e-3), key
+
+
+@pytest.mark.parametrize("scheme", ["trbdf2", "esdirk3"])
+def test_a_tiny_dead_volume_behind_a_short_tube_keeps_its_air_balance(scheme):
+    # A 1e-9 m^3 dead volume behind a 1 cm tube, polytropic: held only to the whole
+    # cylinder's air, esdirk3 ended this cycle with a tube holding -0.17 % of the cylinder's
+    # air at rtol 1e-6 (and its supply air 7e-5 off the rtol 1e-8 run).
+    system = pneusim.System().with_overrides({"cylinder.V01": 1e-9, "cylinder.V02": 1e-9,
+                                              "tube.L_t": 0.01,
+                                              "chamber.model": "polytropic"})
+    c = system.cylinder
+    m_ref = PS * (c.V01 + c.V02 + c.A1 * c.L) / (system.gas.R * system.chamber.T_w)
+    runs = [pneusim.simulate(system, options=pneusim.SolverOptions(rtol=rtol, scheme=scheme))
+            for rtol in (1e-6, 1e-8)]
+    for r in runs:
+        d = r.timeseries
+        assert min(d.m_t1.min(), d.m_t2.min()) > 0.5e-4 * m_ref
+    assert runs[0].summary["supply_air_kg"] == pytest.approx(
+        runs[1].summary["supply_air_kg"], rel=2e-5)

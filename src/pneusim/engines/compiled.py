@@ -42,6 +42,7 @@ from ..model.layout import (
     Rows,
     keep_chambers_between,
     state_problem,
+    tolerance_weights,
 )
 from . import esdirk, rules
 from .buffers import record, record_span, room_for_rows, room_for_waves, rows_due, store_waves
@@ -284,8 +285,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
             # B_i = y + h sum_{j<i} a_ij K_j; predictor: Euler for the first, then the
             # quadratic through y, f0 and the last stage Z_{i-1} ---
+            tolerance_weights(y, y, k, rtol, atol, wt)
             for i in range(NY):
-                wt[i] = atol[i] + rtol * abs(y[i])
                 K[0, i] = f0[i]
                 z[i] = y[i] + c_st[1] * h * f0[i]
             iters = 0
@@ -336,8 +337,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     s_i += e_w[j] * K[j, i]
                 est[i] = h * s_i
             esdirk.solve(LU, piv, C, est, err)
-            for i in range(NY):
-                wt[i] = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
+            tolerance_weights(y, y1, k, rtol, atol, wt)
             en = esdirk.wnorm(err, wt)
             if not math.isfinite(en):
                 en = 1e10

@@ -32,6 +32,7 @@ import pandas as pd
 
 from . import tubes
 from ._jit import jitable
+from .cylinder import volumes
 
 STATES: tuple[tuple[str, str, str], ...] = (
     ("x", "m", "piston position (0 mid-stroke, + extends)"),
@@ -173,6 +174,39 @@ def state_scales(k: Any) -> np.ndarray:
     s[I_MSUP1:I_Q1] = m_ref
     s[I_Q1:] = m_ref * k.R * k.T_w
     return s
+
+
+PRESSURE_SLACK = 30.0
+"""A chamber's pressure is held to this many times ``rtol`` of the supply pressure at
+most (:func:`tolerance_weights`). Chosen by measurement: 10 cost the reference task 8 %
+more evaluations at rtol 1e-6, 30 about 1 %, and both end the failures of dead volumes
+of 1e-9 m^3 that the whole cylinder's air as the only bound let through."""
+
+
+@jitable
+def tolerance_weights(y0: np.ndarray, y1: np.ndarray, k: Any, rtol: float, atol: np.ndarray,
+                      wt: np.ndarray) -> None:
+    """Weights ``wt`` of the compiled engine's error norms over a step from ``y0`` to ``y1``.
+
+    ``atol + rtol max(|y0|, |y1|)``, except for a chamber's air and energy: their absolute
+    part is at most the air that :data:`PRESSURE_SLACK` ``rtol`` of the supply pressure
+    is in the chamber's present volume (the smaller of the two ends'), ``PRESSURE_SLACK
+    rtol Ps V_i / (R T_w)``, and that air's energy at the wall temperature. ``atol``
+    alone (``rtol`` times the whole cylinder's air, :func:`state_scales`) leaves a chamber
+    pressed into its dead volume free to err in pressure by ``rtol Ps`` times the cylinder's
+    volume over its own: 34 times for the reference cylinder, 160,000 for a dead volume
+    of 1e-9 m^3, where Newton's iteration then converged on stages of negative pressure
+    and a run ground for millions of steps, or ended with a tube holding negative air.
+    """
+    for i in range(y0.size):
+        wt[i] = atol[i] + rtol * max(abs(y0[i]), abs(y1[i]))
+    V1a, V2a = volumes(y0[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
+    V1b, V2b = volumes(y1[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
+    c_v = k.R / (k.kappa - 1.0)
+    for i_m, i_u, V in ((I_M1, I_U1, min(V1a, V1b)), (I_M2, I_U2, min(V2a, V2b))):
+        a_m = min(atol[i_m], PRESSURE_SLACK * rtol * k.Ps * V / (k.R * k.T_w))
+        wt[i_m] = a_m + rtol * max(abs(y0[i_m]), abs(y1[i_m]))
+        wt[i_u] = min(atol[i_u], a_m * c_v * k.T_w) + rtol * max(abs(y0[i_u]), abs(y1[i_u]))
 
 
 def difference_scales(k: Any) -> np.ndarray:
