@@ -164,9 +164,9 @@ def copy_state(y, to):
 
 
 @compiled(borrows=True)
-def send_waves(t, y, k, d, ht, hw, hn, dy, out, waves):
+def send_waves(t, y, k, d, ht, hw, hn, dy, out, waves, pv):
     """Store the waves the tubes send at ``(t, y)`` (room made first); returns the count."""
-    assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
+    esdirk.slope(t, y, k, d, ht, hw, hn, dy, out, pv)
     assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
     return store_waves(t, ht, hw, hn, waves)
 
@@ -184,8 +184,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     counts) are updated in place, so a run is any sequence of calls: one per scenario step,
     or one per controller sample.
 
-    ``carry = (f0, J, LU, piv, C, g_old)`` keeps the integrator's own state (the slope, the
-    Jacobian, the Newton matrix's factors, the event values) so that a call that stops at its step
+    ``carry = (f0, J, LU, piv, C, g_old, pv)`` keeps the integrator's own state (the slope,
+    the Jacobian, the Newton matrix's factors, the event values, the tubes' node pressures
+    the next evaluation starts from) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
 
@@ -213,7 +214,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     A, e_w, c_st, gamma, exponent, slow_newton = scheme
     n_st = c_st.size
     sig, sign, thr, level = cond
-    f0, J, LU, piv, C, g_old = carry
+    f0, J, LU, piv, C, g_old, pv = carry
     f1 = np.empty(NY)
     K = np.empty((n_st, NY))
     fz = np.empty(NY)
@@ -254,8 +255,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 t = t_bound
                 continue
             # --- (re)start: slope, Jacobian and event values at the present point ---
-            esdirk.slope(t, y, k, d, ht, hw, hn, f0, out)
-            esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+            esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
+            esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
             n_fev += 1 + N_DYN
             n_jev += 1
             fresh = True
@@ -303,7 +304,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                         z[i] = (y[i] + c_st[st] * h * f0[i]
                                 + (z[i] - y[i] - c_st[st - 1] * h * f0[i]) * cq)
                 ok, it = esdirk.newton(t + c_st[st] * h, z, b, gh, k, d, ht, hw, hn, LU, piv,
-                                       C, wt, fz, out, r, delta)
+                                       C, wt, fz, out, r, delta, pv)
                 iters += it
                 n_fev += it
                 if ok:
@@ -316,7 +317,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 n_rej += 1
                 iv[J_NNEWT] += 1
                 if not fresh:
-                    esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                    esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
                     n_fev += N_DYN
                     n_jev += 1
                     fresh = True
@@ -327,7 +328,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             for i in range(NY):  # stiffly accurate: the step's end is the last stage
                 y1[i] = z[i]
             assembly.hold_still(y1, y, d)
-            esdirk.slope(t + h, y1, k, d, ht, hw, hn, f1, out)
+            esdirk.slope(t + h, y1, k, d, ht, hw, hn, f1, out, pv)
             n_fev += 1
             # --- error norm: h sum_j e_j K_j (the last slope evaluated at the step's end),
             # filtered through the Newton matrix, weighted by the tolerances ---
@@ -404,7 +405,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
-                    hn = send_waves(te, ye, k, d, ht, hw, hn, dy, out, waves)
+                    hn = send_waves(te, ye, k, d, ht, hw, hn, dy, out, waves, pv)
                 same_time = rules.same_time_events(te, t_last_event, same_time)
                 t_last_event = te
                 if same_time > rules.MAX_SAME_TIME_EVENTS:
@@ -429,7 +430,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
                 if t1 != t + h:  # snapped to the bound: the waves sent there
-                    hn = send_waves(t1, y1, k, d, ht, hw, hn, dy, out, waves)
+                    hn = send_waves(t1, y1, k, d, ht, hw, hn, dy, out, waves, pv)
                 else:  # waves holds the waves sent at t + h, from the check above
                     hn = store_waves(t1, ht, hw, hn, waves)
             t = t1
@@ -440,7 +441,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 g_old[e] = g_new[e]
             fresh = False
             if iters > slow_newton * (n_st - 1):
-                esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out)
+                esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
                 n_fev += N_DYN
                 n_jev += 1
                 fresh = True
@@ -539,7 +540,7 @@ class CompiledRun:
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
                       np.zeros(N_DYN, dtype=np.int64), np.empty((NY - N_DYN, N_DYN)),
-                      np.empty(N_EV))
+                      np.empty(N_EV), np.full(2, np.nan))
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list[Sample] = []

@@ -118,25 +118,30 @@ def wnorm(v: np.ndarray, w: np.ndarray) -> float:
 
 
 @compiled(borrows=True)
-def slope(t, y, k, d, ht, hw, hn, f, out):
+def slope(t, y, k, d, ht, hw, hn, f, out, pv):
     """The right-hand side ``f`` (and the outputs ``out``) at ``(t, y)``.
 
-    :func:`pneusim.model.assembly.evaluate` called through a compiled function that borrows
-    its arrays, as every other caller of the model is: called from the integrator's loop
-    itself, which counts references, numba would compile the whole model a second time.
+    The tubes' nodes start from ``pv`` and leave their pressures there
+    (:func:`pneusim.model.assembly.evaluate_from`). Called through a compiled function that
+    borrows its arrays, as every other caller of the model is: called from the integrator's
+    loop itself, which counts references, numba would compile the whole model a second time.
     """
-    assembly.evaluate(t, y, k, d, ht, hw, hn, f, out)
+    assembly.evaluate_from(t, y, k, d, ht, hw, hn, f, out, pv[0], pv[1])
+    assembly.node_pressures(out, pv)
 
 
 @compiled(borrows=True)
-def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out):
-    """Forward-difference Jacobian of the right-hand side over the feedback states."""
+def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv):
+    """Forward-difference Jacobian of the right-hand side over the feedback states.
+
+    The tubes' nodes of every difference start from ``pv`` (left as it is).
+    """
     for j in range(NY):
         yp[j] = y[j]
     for j in range(N_DYN):
         hj = rules.fd_step(y[j], scale[j])
         yp[j] = y[j] + hj
-        assembly.evaluate(t, yp, k, d, ht, hw, hn, dy, out)
+        assembly.evaluate_from(t, yp, k, d, ht, hw, hn, dy, out, pv[0], pv[1])
         for i in range(NY):
             J[i, j] = (dy[i] - f0[i]) / hj
         yp[j] = y[j]
@@ -237,15 +242,18 @@ def hermite(s, h, y0, f0, y1, f1, out):
 
 
 @compiled(borrows=True)
-def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, r, delta):
+def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, r, delta, pv):
     """Solve ``x = b + gh f(ts, x)`` by simplified Newton, in place; ``(converged, iters)``.
+
+    The tubes' nodes of each evaluation start from ``pv``, which keeps the last one's.
 
     Converged when the weighted correction falls below ``NEWTON_TOL``; abandoned when it
     stops shrinking fast enough or is not finite.
     """
     nrm_prev = 0.0
     for it in range(NEWTON_MAXIT):
-        assembly.evaluate(ts, x, k, d, ht, hw, hn, fx, out)
+        assembly.evaluate_from(ts, x, k, d, ht, hw, hn, fx, out, pv[0], pv[1])
+        assembly.node_pressures(out, pv)
         for i in range(NY):
             r[i] = -(x[i] - b[i] - gh * fx[i])
         solve(LU, piv, C, r, delta)

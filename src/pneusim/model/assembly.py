@@ -257,6 +257,30 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
     piston seal, and the Stribeck and seal friction (each off by default).
     ``ht[:hn]``, ``hw[:hn]`` are the tubes' wave history (times, waves; unused without tubes).
     """
+    evaluate_from(t, y, k, d, ht, hw, hn, dy, out, math.nan, math.nan)
+
+
+@jitable
+def node_pressures(out: np.ndarray, pv: np.ndarray) -> None:
+    """Keep the valve-end pressures of the outputs ``out`` in ``pv`` (two entries).
+
+    :func:`evaluate_from` starts its next node solves there.
+    """
+    pv[0] = out[O_PV1]
+    pv[1] = out[O_PV2]
+
+
+@jitable
+def evaluate_from(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarray,
+                  hw: np.ndarray, hn: int, dy: np.ndarray, out: np.ndarray, pv1_start: float,
+                  pv2_start: float) -> None:
+    """:func:`evaluate`, the tubes' valve-end nodes solved from ``pv1_start``, ``pv2_start``.
+
+    The nodes' pressures at a nearby state (the integrator's last evaluation, kept by
+    :func:`node_pressures`) start their Newton iterations near the root, a few iterations
+    fewer; NaN starts from the arriving wave, as :func:`evaluate` does. Either way each node
+    is solved to ``1e-13`` of its pressure (:func:`~pneusim.model.tubes.valve_end_node`).
+    """
     x, v, x_s, v_s = y[I_X], y[I_V], y[I_XS], y[I_VS]
     P1, T1, P2, T2, V1, V2 = chamber_states(y, k)
     A_s1, A_e1, A_s2, A_e2 = valve_areas(x_s, k)
@@ -295,11 +319,11 @@ def evaluate(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.ndarra
         pv1, qs1, qe1 = tubes.valve_end_node(c1v, k.Zc, k.law_v, A_s1, A_e1, k.c_f, C_s1, C_e1,
                                              b_s1, b_e1, k.m_v, k.Ps, k.Ts, k.Pa, k.Ta, Tv1,
                                              k.kappa, k.R, k.C1, k.C2, k.p_cr, k.b_lam,
-                                             k.k_lkv)
+                                             k.k_lkv, pv1_start)
         pv2, qs2, qe2 = tubes.valve_end_node(c2v, k.Zc, k.law_v, A_s2, A_e2, k.c_f, C_s2, C_e2,
                                              b_s2, b_e2, k.m_v, k.Ps, k.Ts, k.Pa, k.Ta, Tv2,
                                              k.kappa, k.R, k.C1, k.C2, k.p_cr, k.b_lam,
-                                             k.k_lkv)
+                                             k.k_lkv, pv2_start)
         q_lks = leak_flow(k.k_lkv, k.Ps, pv1) + leak_flow(k.k_lkv, k.Ps, pv2)
         q_lke = leak_flow(k.k_lkv, pv1, k.Pa) + leak_flow(k.k_lkv, pv2, k.Pa)
         Tc1, Tc2 = T1, T2

@@ -237,7 +237,7 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
                    C_sup: float, C_ex: float, b_sup: float, b_ex: float, m: float, Ps: float,
                    Ts: float, Pa: float, Ta: float, T_line: float, kappa: float, R: float,
                    C1: float, C2: float, p_cr: float, b_lam: float,
-                   k_lk: float) -> tuple[float, float, float]:
+                   k_lk: float, p_start: float = math.nan) -> tuple[float, float, float]:
     """Pressure at the valve end of a line and the flows through the valve's two edges.
 
     Solves ``p = c_arr + Z_c q(p)`` with ``q(p) = q_sup(p) - q_ex(p)`` the flow into the
@@ -251,13 +251,15 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
     is held at ``-c_arr / (2 Z_c)`` at the least.
 
     ``f(p) = c_arr + Z_c q(p) - p`` falls strictly with ``p`` (slope ``Z_c q'(p) - 1 <= -1``),
-    so the root lies between ``c_arr`` and ``c_arr + f(c_arr)`` and within
-    ``[c_arr / 2, max(Ps, c_arr)]``. It is found by Newton's method from ``c_arr`` with the
+    so the root lies within ``[c_arr / 2, max(Ps, c_arr)]`` and, from any ``p0`` there,
+    between ``p0`` and ``p0 + f(p0)``. It is found by Newton's method from ``p0`` with the
     analytic slope of the flow law (:func:`~pneusim.model.orifice.edge_flow_gradient`),
     safeguarded in that bracket: a Newton step that would leave the bracket, or that does
     not shrink to half the step before the last, is replaced by bisection. It stops when the
     Newton step is below ``1e-13 p`` or the bracket narrower than that; the returned flows
-    are those of the returned pressure, already computed.
+    are those of the returned pressure, already computed. ``p0`` is ``p_start`` where that
+    lies in the bracket above (the node's pressure at a nearby state, which the integrator
+    passes on from one evaluation to the next: a few iterations fewer), else ``c_arr``.
 
     Returns ``(p, q_sup, q_ex)`` in Pa, kg/s, kg/s.
     """
@@ -267,7 +269,8 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
     tol = 1e-13
     psi_lam = subsonic_factor(b_lam, kappa)  # once, not in every flow of the linear region
     cap = -c_arr / (2.0 * Zc)
-    p = c_arr
+    top = max(Ps, c_arr)
+    p = p_start if 0.5 * c_arr <= p_start <= top else c_arr  # NaN: c_arr
     q_sup, q_ex, dq = valve_node_flows(p, law, A_sup, A_ex, c_f, C_sup, C_ex, b_sup, b_ex, m,
                                        Ps, Ts, Pa, Ta, T_line, kappa, R, C1, C2, p_cr, b_lam,
                                        psi_lam, k_lk)
@@ -275,14 +278,14 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
     # f(p) = c_arr + Z_c max(q, cap) - p; at the cap, c_arr / 2 - p, written so (exact for
     # c_arr / 2 <= p <= c_arr) that a Newton step in the capped part lands on c_arr / 2.
     f = c_arr + Zc * q - p if q > cap else 0.5 * c_arr - p
-    # f(c_arr) = Z_c q(c_arr): the root lies between c_arr and c_arr + Z_c q(c_arr), since
-    # q falls with p; and within [c_arr / 2, max(Ps, c_arr)].
+    # f falls with slope <= -1: the root lies between p and p + f(p) (at p = c_arr, f =
+    # Z_c q(c_arr)); and within [c_arr / 2, max(Ps, c_arr)].
     if f > 0.0:
-        lo = c_arr
-        hi = min(c_arr + f, max(Ps, c_arr))
+        lo = p
+        hi = min(p + f, top)
     else:
-        lo = max(c_arr + f, 0.5 * c_arr)
-        hi = c_arr
+        lo = max(p + f, 0.5 * c_arr)
+        hi = p
     # dx, dx_old: the last two steps (at first twice the bracket: the first two Newton
     # steps are bounded by the bracket alone).
     dx = dx_old = 2.0 * (hi - lo)
