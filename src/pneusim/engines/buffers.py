@@ -103,14 +103,15 @@ def rows_due(t_b, dt_out, n_out):
 
 
 @compiled(borrows=True)
-def record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out):
+def record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv):
     """Write one row into the record array ``rec`` at ``nrec``; returns ``nrec + 1``.
 
-    Room is made first (:func:`room_for_rows`). A row holds the time, the state, the
-    outputs, the discrete state and the step (the columns
+    The tubes' nodes start from ``pv``, which is only read: a row leaves the integrator's
+    path as it is. Room is made first (:func:`room_for_rows`). A row holds the time, the
+    state, the outputs, the discrete state and the step (the columns
     :data:`~pneusim.model.layout.REC_T` on).
     """
-    assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
+    assembly.evaluate_from(t, y, k, d, ht, hw, hn, dy, out, pv[0], pv[1])
     rec[nrec, REC_T] = t
     for i in range(NY):
         rec[nrec, REC_Y + i] = y[i]
@@ -124,7 +125,7 @@ def record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out):
 
 @compiled(borrows=True)
 def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec, nrec,
-                yp, dy, out):
+                yp, dy, out, pv):
     """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite).
 
     Room for :func:`rows_due` rows is made first. Returns ``(nrec, n_out)``.
@@ -135,6 +136,6 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
             s = (tg - t) / h
             hermite(s, h, y, f0, y1, f1, yp)
             keep_chambers_between(s, y, y1, yp)
-            nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, dy, out)
+            nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
         n_out += 1
     return nrec, n_out

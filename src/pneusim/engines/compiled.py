@@ -237,7 +237,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
         nrec = iv[J_NREC]
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
             rec = room_for_rows(rec, nrec, 1)
-            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out)
+            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
         return OK, False, ht, hw, rec
     status = OK
     hit = False
@@ -401,7 +401,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     if nrec + due > rec.shape[0]:
                         rec = room_for_rows(rec, nrec, due)
                     nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                              dt_out, n_out, rec, nrec, yp, dy, out)
+                                              dt_out, n_out, rec, nrec, yp, dy, out, pv)
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
@@ -425,7 +425,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if nrec + due > rec.shape[0]:
                     rec = room_for_rows(rec, nrec, due)
                 nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                          dt_out, n_out, rec, nrec, yp, dy, out)
+                                          dt_out, n_out, rec, nrec, yp, dy, out, pv)
             if k.has_tube:
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
