@@ -78,8 +78,15 @@ def engines(rtol: float, quick: bool) -> None:
               "best scipy method")
 
 
-def evaluation_cost(system: pneusim.System, n: int) -> float:
-    """Wall time of one compiled right-hand-side evaluation mid-extension, s."""
+def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
+    """Wall time of one compiled right-hand-side evaluation mid-extension, s.
+
+    Two figures: the tubes' valve-end nodes solved from the arriving wave (``cold``, as a
+    recorded row or the scipy engine solves them) and from the node pressures of the
+    evaluation before (``warm``, as the integrator passes them on; here the state moves by
+    1e-12 m between evaluations, less than between an integrator's, so this is the low
+    end). Without tubes the two are one figure.
+    """
     from numba import njit
 
     from pneusim.engines import integrate
@@ -88,13 +95,16 @@ def evaluation_cost(system: pneusim.System, n: int) -> float:
     from pneusim.model.layout import I_V, I_X, NO, NY
 
     @njit
-    def loop(n, t, y, k, d, ht, hw, hn):
+    def loop(n, t, y, k, d, ht, hw, hn, warm):
         dy = np.empty(NY)
         out = np.empty(NO)
+        pv = np.full(2, np.nan)
         acc = 0.0
         for i in range(n):
             y[I_X] += 1e-12 * (i % 3)
-            assembly.evaluate(t, y, k, d, ht, hw, hn, dy, out)
+            assembly.evaluate_from(t, y, k, d, ht, hw, hn, dy, out, pv[0], pv[1])
+            if warm:
+                assembly.node_pressures(out, pv)
             acc += dy[I_V]
         return acc
 
@@ -102,13 +112,27 @@ def evaluation_cost(system: pneusim.System, n: int) -> float:
                                                            duration=0.05),))
     run = integrate(system, task, pneusim.SolverOptions(), record=False)
     args = (run.t, run.y.copy(), run.k, run.d, run.ht, run.hw, int(run.iv[J_HN]))
-    loop(10, *args)
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        loop(n, *args)
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
+    costs = []
+    for warm in (False, True) if run_has_tube(system) else (False,):
+        loop(10, *args, warm)
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            loop(n, *args, warm)
+            best = min(best, (time.perf_counter() - t0) / n)
+        costs.append(best)
+    return costs[0], costs[-1]
+
+
+def run_has_tube(system: pneusim.System) -> bool:
+    """Whether ``system`` has tubes between the valve and the chambers."""
+    return system.tube.L_t > 0.0
+
+
+def share(n_fev: int, warm: float, cold: float, dt: float) -> str:
+    """The share of a run's time its evaluations take, at the warm and the cold cost."""
+    lo, hi = 100 * n_fev * warm / dt, 100 * n_fev * cold / dt
+    return f"{lo:.0f} %" if round(lo) == round(hi) else f"{lo:.0f}-{hi:.0f} %"
 
 
 def real_time_factor(quick: bool) -> None:
@@ -124,8 +148,10 @@ def real_time_factor(quick: bool) -> None:
                            pneusim.System().with_overrides({"tube.L_t": 0.0}))):
         tight = pneusim.simulate(system, task, pneusim.SolverOptions(
             engine="scipy", rtol=1e-10 if not quick else 1e-8, max_step=2e-4)).summary
-        cost = evaluation_cost(system, 20_000 if quick else 200_000)
-        print(f"   {label}: one evaluation of the right-hand side {cost * 1e6:.2f} us")
+        cold, warm = evaluation_cost(system, 20_000 if quick else 200_000)
+        print(f"   {label}: one evaluation of the right-hand side {warm * 1e6:.2f} us"
+              + (f" (its tubes' nodes solved from the arriving wave: {cold * 1e6:.2f} us)"
+                 if run_has_tube(system) else ""))
         for rtol in (1e-6, 1e-5, 1e-4):
             opt = pneusim.SolverOptions(rtol=rtol)
             dt, run = best_time(lambda o=opt, s=system: integrate(s, task, o, record=False), 5)
@@ -133,14 +159,14 @@ def real_time_factor(quick: bool) -> None:
             err = max(abs(s[k] / tight[k] - 1) for k in KEYS) * 100
             print(f"     rtol {rtol:g}: {dt * 1e3:.2f} ms for {run.t:.3f} s simulated, "
                   f"{run.n_steps} steps, {run.n_fev / run.n_steps:.2f} evaluations per step "
-                  f"({run.n_fev * cost / dt * 100:.0f} % of the time), real-time factor "
+                  f"({share(run.n_fev, warm, cold, dt)} of the time), real-time factor "
                   f"{run.t / dt:.0f}, max error {err:.3f} %")
         if run.k.has_tube:
             fewest = run.t / run.k.tau
             print(f"     bound: no step may exceed one segment's delay ({run.k.tau * 1e3:.2f} "
                   f"ms), so at least {fewest:.0f} steps; at 3 evaluations per step (two "
                   f"implicit stages and the end slope) and nothing else, the real-time "
-                  f"factor could be at most {run.t / (fewest * 3 * cost):.0f}")
+                  f"factor could be at most {run.t / (fewest * 3 * warm):.0f}")
 
 
 def batches(sizes: list[int], rtol: float) -> None:
