@@ -208,8 +208,8 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
     a, b = _install(tmp_path / "a"), _install(tmp_path / "b")
     # Four processes at once on the empty cache, one of them killed while it compiles: the
     # three others finish with the same figures, and the next process loads what they
-    # left, silently (a batch keeps no time series: the recorder is neither compiled nor
-    # announced).
+    # left, silently. The recorder is part of the one entry point a batch compiles too, so
+    # a run that keeps a time series then loads everything, silently.
     procs = [_batch_process(a, **cache) for _ in range(4)]
     time.sleep(5.0)
     procs[0].send_signal(signal.SIGKILL)
@@ -219,8 +219,6 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
     assert len(figures) == 1 and all(NOTICE in err for _, err in results[1:])
     assert _batch(a, **cache) == ""
     sa, err = _run(a, tmp_path / "oa", **cache)
-    assert NOTICE in err  # now the recorder compiles
-    _, err = _run(a, tmp_path / "oa2", **cache)
     assert err == ""  # loaded, and nothing said
     # B is killed while it compiles; the next run compiles again, and says so.
     killed = subprocess.Popen([sys.executable, "-m", "pneusim", "run", "--out",
