@@ -115,7 +115,6 @@ from peers import (  # benchmarks/peers.py, beside this script
     PSI_LAM,
     PW,
     RTOLS,
-    SLIP,
     TA,
     TS,
     TW,
@@ -128,6 +127,8 @@ from peers import (  # benchmarks/peers.py, beside this script
     Lean,
     M,
     R,
+    body_events,
+    breaks_away,
     error,
     lean_run,
     pneusim_rows,
@@ -136,6 +137,7 @@ from peers import (  # benchmarks/peers.py, beside this script
     psi,
     start,
     tight_figures,
+    transition,
 )
 
 # --- the drive's settings -----------------------------------------------------------------
@@ -249,23 +251,18 @@ def rhs_cfunc(t: float, z: object, dz: object, data: object) -> None:
     _derivs(carray(z, (NY,)), carray(dz, (NY,)), carray(data, (6,)))
 
 
+_body = njit(body_events)
+_transition = njit(transition)
+_breaks_away = njit(breaks_away)
+
+
 @njit
 def _body_events(mode: float, s: float, pos: float, vel: float, f: float, lim: float,
                  f_st: float, dv: float, g: np.ndarray, o: int) -> None:
-    """One body's five event functions of ``Lean.event_values`` into ``g[o:o + 5]``."""
+    """One body's five event functions (``peers.body_events``) into ``g[o:o + 5]``."""
+    e = _body(mode, s, pos, vel, f, lim, f_st, dv)
     for j in range(5):
-        g[o + j] = -1.0
-    if mode == HELD:
-        if pos < lim * (1 - 1e-9):
-            g[o] = f - f_st
-        if pos > -lim * (1 - 1e-9):
-            g[o + 1] = -f - f_st
-    elif mode == BAND:
-        g[o], g[o + 1], g[o + 2] = vel - dv, -vel - dv, f_st - s * f
-        g[o + 3], g[o + 4] = pos - lim, -lim - pos
-    else:
-        g[o] = dv - abs(vel)
-        g[o + 3], g[o + 4] = pos - lim, -lim - pos
+        g[o + j] = e[j]
 
 
 @njit
@@ -289,23 +286,9 @@ def _switch(i: int, y: np.ndarray, p: np.ndarray) -> None:
     lim, f_st, dv = (L / 2, F_STICK, DV) if body == 0 else (XS_MAX, FFS, DVS)
     im, i_s = (P_MP, P_SP) if body == 0 else (P_MS, P_SS)
     mode, s = p[im], p[i_s]
-    one = np.ones(NY)
-    F, Fs, _, _, _, _ = _forces(y, one, p[P_U])
-    f = F if body == 0 else Fs
-    if mode == HELD:
-        mode, s = BAND, (1.0 if ev == 0 else -1.0)
-    elif ev == 3 or ev == 4:
-        mode, y[iv] = HELD, 0.0
-        y[ip] = lim if ev == 3 else -lim
-    elif mode == BAND:
-        if ev == 0 or ev == 1:
-            mode, y[iv] = SLIP, (dv if y[iv] > 0 else -dv)
-        else:
-            mode, y[iv] = HELD, 0.0
-    elif abs(f) <= f_st:
-        mode, y[iv] = HELD, 0.0
-    else:
-        mode, s = BAND, (1.0 if f > 0 else -1.0)
+    F, Fs, _, _, _, _ = _forces(y, np.ones(NY), p[P_U])
+    mode, s, y[ip], y[iv] = _transition(mode, s, ev, F if body == 0 else Fs, y[ip], y[iv],
+                                        lim, f_st, dv)
     p[im], p[i_s] = mode, s
 
 
@@ -313,12 +296,9 @@ def _switch(i: int, y: np.ndarray, p: np.ndarray) -> None:
 def _settle(y: np.ndarray, p: np.ndarray) -> None:
     """``Lean.settle``: held bodies break away where the forces exceed sticking."""
     F, Fs, _, _, _, _ = _forces(y, np.ones(NY), p[P_U])
-    if p[P_MP] == HELD and abs(F) > F_STICK and not (
-            (F > 0 and y[0] >= L / 2 * (1 - 1e-9)) or (F < 0 and y[0] <= -L / 2 * (1 - 1e-9))):
+    if _breaks_away(p[P_MP], F, F_STICK, y[0], L / 2):
         p[P_MP], p[P_SP] = BAND, (1.0 if F > 0 else -1.0)
-    if p[P_MS] == HELD and abs(Fs) > FFS and not (
-            (Fs > 0 and y[2] >= XS_MAX * (1 - 1e-9))
-            or (Fs < 0 and y[2] <= -XS_MAX * (1 - 1e-9))):
+    if _breaks_away(p[P_MS], Fs, FFS, y[2], XS_MAX):
         p[P_MS], p[P_SS] = BAND, (1.0 if Fs > 0 else -1.0)
 
 

@@ -149,22 +149,8 @@ class Lean:
     def event_values(self, y: np.ndarray) -> list[float]:
         """Karnopp's switches (as pneusim's friction module has them) for both bodies."""
         F, Fs, *_ = forces(y, self.u)
-        out = []
-        for mode, s, pos, vel, f, lim, f_st, dv in (
-                (self.mp, self.sp, y[0], y[1], F, L / 2, F_STICK, DV),
-                (self.ms, self.ss, y[2], y[3], Fs, XS_MAX, FFS, DVS)):
-            g = [-1.0] * 5
-            if mode == HELD:
-                if pos < lim * (1 - 1e-9):
-                    g[0] = f - f_st
-                if pos > -lim * (1 - 1e-9):
-                    g[1] = -f - f_st
-            elif mode == BAND:
-                g = [vel - dv, -vel - dv, f_st - s * f, pos - lim, -lim - pos]
-            else:
-                g = [dv - abs(vel), -1.0, -1.0, pos - lim, -lim - pos]
-            out += g
-        return out
+        return [*body_events(self.mp, self.sp, y[0], y[1], F, L / 2, F_STICK, DV),
+                *body_events(self.ms, self.ss, y[2], y[3], Fs, XS_MAX, FFS, DVS)]
 
     def switch(self, i: int, y: np.ndarray) -> None:
         """Apply event ``i`` (0-4 piston, 5-9 spool) as pneusim's transitions do."""
@@ -173,21 +159,8 @@ class Lean:
         lim, f_st, dv = (L / 2, F_STICK, DV) if body == 0 else (XS_MAX, FFS, DVS)
         mode, s = (self.mp, self.sp) if body == 0 else (self.ms, self.ss)
         F, Fs, *_ = forces(y, self.u)
-        f = F if body == 0 else Fs
-        if mode == HELD:
-            mode, s = BAND, (1.0 if ev == 0 else -1.0)
-        elif ev in (3, 4):
-            mode, y[iv] = HELD, 0.0
-            y[ip] = lim if ev == 3 else -lim
-        elif mode == BAND:
-            if ev in (0, 1):
-                mode, y[iv] = SLIP, (dv if y[iv] > 0 else -dv)
-            else:
-                mode, y[iv] = HELD, 0.0
-        elif abs(f) <= f_st:
-            mode, y[iv] = HELD, 0.0
-        else:
-            mode, s = BAND, (1.0 if f > 0 else -1.0)
+        mode, s, y[ip], y[iv] = transition(mode, s, ev, F if body == 0 else Fs, y[ip], y[iv],
+                                           lim, f_st, dv)
         if body == 0:
             self.mp, self.sp = mode, s
         else:
@@ -196,13 +169,46 @@ class Lean:
     def settle(self, y: np.ndarray) -> None:
         """Held bodies break away at once where the new forces exceed sticking."""
         F, Fs, *_ = forces(y, self.u)
-        if self.mp == HELD and abs(F) > F_STICK and not (
-                (F > 0 and y[0] >= L / 2 * (1 - 1e-9)) or (F < 0 and y[0] <= -L / 2 * (1 - 1e-9))):
+        if breaks_away(self.mp, F, F_STICK, y[0], L / 2):
             self.mp, self.sp = BAND, (1.0 if F > 0 else -1.0)
-        if self.ms == HELD and abs(Fs) > FFS and not (
-                (Fs > 0 and y[2] >= XS_MAX * (1 - 1e-9))
-                or (Fs < 0 and y[2] <= -XS_MAX * (1 - 1e-9))):
+        if breaks_away(self.ms, Fs, FFS, y[2], XS_MAX):
             self.ms, self.ss = BAND, (1.0 if Fs > 0 else -1.0)
+
+
+# One body's stick-slip logic, plain Python (the lean model's), which compiled_peer.py
+# compiles with numba for its own port: one copy of each rule.
+
+def body_events(mode: int, s: float, pos: float, vel: float, f: float, lim: float,
+                f_st: float, dv: float) -> tuple[float, float, float, float, float]:
+    """One body's five event functions in ``mode`` (-1.0: inactive)."""
+    if mode == HELD:
+        return (f - f_st if pos < lim * (1 - 1e-9) else -1.0,
+                -f - f_st if pos > -lim * (1 - 1e-9) else -1.0, -1.0, -1.0, -1.0)
+    if mode == BAND:
+        return vel - dv, -vel - dv, f_st - s * f, pos - lim, -lim - pos
+    return dv - abs(vel), -1.0, -1.0, pos - lim, -lim - pos
+
+
+def transition(mode: int, s: float, ev: int, f: float, pos: float, vel: float, lim: float,
+               f_st: float, dv: float) -> tuple[int, float, float, float]:
+    """One body's ``(mode, s, pos, vel)`` after its event ``ev`` (0-4) fired."""
+    if mode == HELD:
+        return BAND, (1.0 if ev == 0 else -1.0), pos, vel
+    if ev == 3 or ev == 4:
+        return HELD, s, (lim if ev == 3 else -lim), 0.0
+    if mode == BAND:
+        if ev == 0 or ev == 1:
+            return SLIP, s, pos, (dv if vel > 0 else -dv)
+        return HELD, s, pos, 0.0
+    if abs(f) <= f_st:
+        return HELD, s, pos, 0.0
+    return BAND, (1.0 if f > 0 else -1.0), pos, vel
+
+
+def breaks_away(mode: int, f: float, f_st: float, pos: float, lim: float) -> bool:
+    """Whether a held body breaks away under the force ``f`` (not pressed into a stop)."""
+    return mode == HELD and abs(f) > f_st and not (
+        (f > 0 and pos >= lim * (1 - 1e-9)) or (f < 0 and pos <= -lim * (1 - 1e-9)))
 
 
 def lean_run(method: str, rtol: float) -> tuple[dict[str, float], int, int]:
