@@ -128,7 +128,8 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
                 yp, dy, out, pv):
     """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite).
 
-    Room for :func:`rows_due` rows is made first. Returns ``(nrec, n_out)``.
+    Room for :func:`rows_due` rows is made first (:func:`record_to`). Returns
+    ``(nrec, n_out)``.
     """
     while n_out * dt_out <= t_b:
         tg = n_out * dt_out
@@ -139,3 +140,16 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
             nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
         n_out += 1
     return nrec, n_out
+
+
+@compiled()
+def record_to(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec, nrec,
+              yp, dy, out, pv):
+    """:func:`record_span` with room made for its rows first; ``(rec, nrec, n_out)``.
+
+    The one caller of the recorders that may grow the records, so that they borrow.
+    """
+    rec = room_for_rows(rec, nrec, rows_due(t_b, dt_out, n_out))
+    nrec, n_out = record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
+                              rec, nrec, yp, dy, out, pv)
+    return rec, nrec, n_out

@@ -45,7 +45,7 @@ from ..model.layout import (
     tolerance_weights,
 )
 from . import esdirk, rules
-from .buffers import record, record_span, room_for_rows, room_for_waves, rows_due, store_waves
+from .buffers import record, record_to, room_for_rows, room_for_waves, store_waves
 from .cache import compiled, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
 from .interrupts import CHUNK, Guard
@@ -397,11 +397,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     copy_state(ye, y_fail)
                     break
                 if record_rows and n_out * dt_out <= te:
-                    due = rows_due(te, dt_out, n_out)
-                    if nrec + due > rec.shape[0]:
-                        rec = room_for_rows(rec, nrec, due)
-                    nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                              dt_out, n_out, rec, nrec, yp, dy, out, pv)
+                    rec, nrec, n_out = record_to(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                               dt_out, n_out, rec, nrec, yp, dy, out, pv)
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
@@ -421,11 +418,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 continue
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
             if record_rows and n_out * dt_out <= t1:
-                due = rows_due(t1, dt_out, n_out)
-                if nrec + due > rec.shape[0]:
-                    rec = room_for_rows(rec, nrec, due)
-                nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                          dt_out, n_out, rec, nrec, yp, dy, out, pv)
+                rec, nrec, n_out = record_to(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                             dt_out, n_out, rec, nrec, yp, dy, out, pv)
             if k.has_tube:
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
