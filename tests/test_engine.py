@@ -90,6 +90,43 @@ def test_the_same_input_gives_identical_results(engine):
     assert a.summary == b.summary
 
 
+def test_later_calls_of_a_run_go_straight_to_the_compiled_function(monkeypatch):
+    # after the first call of each entry point a run calls the function the dispatcher
+    # chose; the results are those of going through the dispatcher every time
+    from numba.core.registry import CPUDispatcher
+
+    from pneusim.engines import compiled, integrate
+
+    task = pneusim.reference_task(True)
+    run = integrate(pneusim.System(), task, pneusim.SolverOptions())
+    assert run._entries and not any(isinstance(f, CPUDispatcher)
+                                    for f in run._entries.values())
+    fast = pneusim.simulate(scenario=task)
+    monkeypatch.setattr(compiled, "entry_point", lambda dispatcher: dispatcher)
+    slow = pneusim.simulate(scenario=task)
+    pd.testing.assert_frame_equal(fast.timeseries, slow.timeseries, check_exact=True)
+    assert fast.summary == slow.summary
+
+
+def test_the_records_start_with_room_for_the_longest_run_within_bounds():
+    from pneusim.engines import compiled, integrate
+    from pneusim.engines.setup import set_up
+
+    opt = pneusim.SolverOptions()
+    # the reference task: at most 11 s at 1 ms, and two rows for each of its four steps
+    ref = set_up(pneusim.System(), pneusim.reference_task(False), opt)
+    assert compiled.record_capacity(ref) == 11000 + 8 + 2
+    short = set_up(pneusim.System(), Scenario("short", (Step("dwell", duration=0.1),)), opt)
+    assert compiled.record_capacity(short) == compiled.ROWS_AT_START[0]
+    long = set_up(pneusim.System(), Scenario("long", (Step("dwell", duration=60.0),)), opt)
+    assert compiled.record_capacity(long) == compiled.ROWS_AT_START[1]
+    # a run with more rows than that still records them all, grown as it goes
+    run = integrate(pneusim.System(), Scenario("long", (Step("dwell", duration=20.0),)),
+                    opt)
+    assert len(run.rows.t) == 20001
+    np.testing.assert_allclose(np.diff(run.rows.t), 1e-3, rtol=1e-9)
+
+
 def test_a_run_whose_series_would_grow_without_bound_is_refused_up_front():
     hour = Scenario("hour", (Step("dwell", "dwell", duration=3600.0),))
     with pytest.raises(pneusim.ParameterError, match="solver.dt_out"):

@@ -240,6 +240,19 @@ _COMPILE_SAID = False
 _READY: set[int] = set()
 
 
+def entry_point(dispatcher: Any) -> Any:
+    """The compiled function a dispatcher with one signature calls, or the dispatcher.
+
+    A call of a dispatcher first works out the types of its arguments to choose what to
+    call, which for the engine's entry points (the model's constants alone are a tuple of
+    about a hundred fields) costs twice the call itself. A run whose arguments keep their
+    types calls the dispatcher once, to have it checked and compiled or loaded, and the
+    function it chose from then on (``Dispatcher.get_overload``).
+    """
+    sigs = dispatcher.signatures
+    return dispatcher.get_overload(sigs[0]) if len(sigs) == 1 else dispatcher
+
+
 def ready(dispatcher: Any) -> bool:
     """Before a call of an entry point: say on stderr, once, that it compiles, if it will.
 

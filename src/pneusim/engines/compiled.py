@@ -46,7 +46,7 @@ from ..model.layout import (
 )
 from . import esdirk, rules
 from .buffers import record, record_to, room_for_rows, room_for_waves, store_waves
-from .cache import compiled, ready, recovering
+from .cache import compiled, entry_point, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
 from .interrupts import CHUNK, Guard
 from .setup import RunSetup
@@ -467,6 +467,22 @@ def set_commands(t, y, d, k, u, bridge):
     assembly.set_commands(t, y, d, k, u, bridge)
 
 
+ROWS_AT_START = (1024, 16384)
+"""The fewest and the most rows the record array of a recording run starts with."""
+
+
+def record_capacity(setup: RunSetup) -> int:
+    """Rows to make room for before a run, within :data:`ROWS_AT_START`.
+
+    The output grid's points over the longest the scenario can last, and two rows a step
+    (its ends). Enough for most runs, so that the records need not grow (each growth
+    copies them all); the room a shorter run leaves unused is given back when it ends.
+    """
+    sc = setup.scenario
+    due = sc.longest_duration / float(setup.options.dt_out) + 2 * sc.cycles * len(sc.steps) + 2
+    return int(min(max(due, ROWS_AT_START[0]), ROWS_AT_START[1]))
+
+
 class CompiledRun:
     """A run on the compiled engine, shaped like the scipy engine's for the analysis."""
 
@@ -486,6 +502,7 @@ class CompiledRun:
                               int(setup.options.max_steps))
         self.scheme = esdirk.SCHEMES[setup.options.scheme]
         self.guard = Guard()
+        self._entries: dict[int, Any] = {}
         self._start()
 
     def run(self) -> CompiledRun:
@@ -529,8 +546,7 @@ class CompiledRun:
         self.iv = np.zeros(N_J, dtype=np.int64)
         self.iv[J_HN] = 1
         self.iv[J_NOUT] = 1
-        cap = 1024 if self.record else 1
-        self.rec = np.empty((cap, N_REC))
+        self.rec = np.empty((record_capacity(setup) if self.record else 1, N_REC))
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
                       np.zeros(N_DYN, dtype=np.int64), np.empty((NY - N_DYN, N_DYN)),
@@ -545,14 +561,25 @@ class CompiledRun:
         return float(self.sv[S_T])
 
     def _call(self, dispatcher: Any, *args: Any) -> Any:
-        """Call a compiled entry point; the time a compile of it takes costs no budget."""
+        """Call a compiled entry point; the time a compile of it takes costs no budget.
+
+        The first call in a run goes through the dispatcher, which checks the arguments'
+        types (and compiles or loads); later ones call what it chose
+        (:func:`~pneusim.engines.cache.entry_point`), the arguments' types being the same.
+        """
+        entry = self._entries.get(id(dispatcher))
+        if entry is not None:
+            return entry(*args)
         if not ready(dispatcher):
-            return dispatcher(*args)
-        t0 = time.monotonic()
-        try:
-            return dispatcher(*args)
-        finally:
-            self.guard.excuse(time.monotonic() - t0)
+            out = dispatcher(*args)
+        else:
+            t0 = time.monotonic()
+            try:
+                out = dispatcher(*args)
+            finally:
+                self.guard.excuse(time.monotonic() - t0)
+        self._entries[id(dispatcher)] = entry_point(dispatcher)
+        return out
 
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
