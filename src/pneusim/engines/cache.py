@@ -240,6 +240,9 @@ _COMPILE_SAID = False
 _READY: set[int] = set()
 
 
+_ENTRIES: dict[int, tuple[int, Any]] = {}
+
+
 def entry_point(dispatcher: Any) -> Any:
     """The compiled function a dispatcher with one signature calls, or the dispatcher.
 
@@ -247,10 +250,15 @@ def entry_point(dispatcher: Any) -> Any:
     call, which for the engine's entry points (the model's constants alone are a tuple of
     about a hundred fields) costs twice the call itself. A run whose arguments keep their
     types calls the dispatcher once, to have it checked and compiled or loaded, and the
-    function it chose from then on (``Dispatcher.get_overload``).
+    function it chose from then on. Kept per dispatcher and its count of signatures (a
+    dispatcher's own list of them hashes every type, 0.1 ms).
     """
-    sigs = dispatcher.signatures
-    return dispatcher.get_overload(sigs[0]) if len(sigs) == 1 else dispatcher
+    n = len(dispatcher.overloads)
+    kept = _ENTRIES.get(id(dispatcher))
+    if kept is None or kept[0] != n:
+        only = next(iter(dispatcher.overloads.values())).entry_point if n == 1 else dispatcher
+        kept = _ENTRIES[id(dispatcher)] = (n, only)
+    return kept[1]
 
 
 def ready(dispatcher: Any) -> bool:
