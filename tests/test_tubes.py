@@ -498,31 +498,33 @@ def test_line_steady_flow_loses_nothing_and_drops_eq4():
 
 K_GAS, CP = 0.0257, 1004.5  # W/(m K), J/(kg K)
 PR = MU * CP / K_GAS  # 1.81e-5 * 1004.5 / 0.0257 = 0.707449
+PR_04 = PR**0.4  # 0.870719
 
 
 def test_nusselt_laminar_turbulent_and_blend():
     from pneusim.model.tubes import nusselt
 
     # laminar, uniform wall temperature: 3.66
-    assert nusselt(0.0, PR, RE_LAM, RE_TURB) == 3.66
-    assert nusselt(2300.0, PR, RE_LAM, RE_TURB) == 3.66
+    assert nusselt(0.0, PR_04, RE_LAM, RE_TURB) == 3.66
+    assert nusselt(2300.0, PR_04, RE_LAM, RE_TURB) == 3.66
     # Dittus-Boelter at Re = 1e4: 0.023 * 1e4^0.8 * 0.707449^0.4 = 0.023 * 1584.893 * 0.870719
     #   = 31.7399
-    assert nusselt(1e4, PR, RE_LAM, RE_TURB) == pytest.approx(31.7399, rel=1e-5)
+    assert nusselt(1e4, PR_04, RE_LAM, RE_TURB) == pytest.approx(31.7399, rel=1e-5)
     # blend: continuous at both ends; at Re_turb 0.023 * 761.4616 * 0.870719 = 15.2494
     eps = 1e-6
-    assert nusselt(RE_LAM + eps, PR, RE_LAM, RE_TURB) == pytest.approx(3.66, rel=1e-7)
-    assert nusselt(RE_TURB - eps, PR, RE_LAM, RE_TURB) == pytest.approx(15.2494, rel=1e-5)
-    assert nusselt(RE_TURB + eps, PR, RE_LAM, RE_TURB) == pytest.approx(15.2494, rel=1e-5)
+    assert nusselt(RE_LAM + eps, PR_04, RE_LAM, RE_TURB) == pytest.approx(3.66, rel=1e-7)
+    assert nusselt(RE_TURB - eps, PR_04, RE_LAM, RE_TURB) == pytest.approx(15.2494, rel=1e-5)
+    assert nusselt(RE_TURB + eps, PR_04, RE_LAM, RE_TURB) == pytest.approx(15.2494, rel=1e-5)
     # midway (Re = 3150): (3.66 + 15.2494) / 2 = 9.4547
-    assert nusselt(3150.0, PR, RE_LAM, RE_TURB) == pytest.approx(9.4547, rel=1e-4)
+    assert nusselt(3150.0, PR_04, RE_LAM, RE_TURB) == pytest.approx(9.4547, rel=1e-4)
 
 
 def test_exit_temperature():
     from pneusim.model.tubes import exit_temperature
 
     def t_out(T_in, q, L_t):
-        return exit_temperature(T_in, 293.15, q, L_t, D_T, MU, CP, K_GAS, RE_LAM, RE_TURB)
+        return exit_temperature(T_in, 293.15, q, L_t, D_T, MU, CP, K_GAS, PR_04, RE_LAM,
+                                RE_TURB)
 
     # T_w + (T_in - T_w) exp(-NTU), NTU = pi Nu k L_t / (|q| c_p)
     # laminar, q = 1e-4 kg/s (Re = 1758.6), 1 m: NTU = pi * 3.66 * 0.0257 / (1e-4 * 1004.5)

@@ -220,7 +220,7 @@ def piston_forces(y: np.ndarray, v: float, k: Constants) -> tuple[float, float, 
 @jitable
 def _line_exit_temperature(T_in: float, q: float, k: Constants) -> float:
     """Temperature at which air that entered a tube at ``T_in`` leaves it, K."""
-    return tubes.exit_temperature(T_in, k.T_w, q, k.L_t, k.D_t, k.mu, k.c_p, k.k_gas,
+    return tubes.exit_temperature(T_in, k.T_w, q, k.L_t, k.D_t, k.mu, k.c_p, k.k_gas, k.Pr_04,
                                   k.Re_lam, k.Re_turb)
 
 

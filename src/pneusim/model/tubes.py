@@ -100,16 +100,17 @@ def resistance_coefficient(Re: float, mu: float, D_t: float, Re_lam: float,
 
 
 @jitable
-def nusselt(Re: float, Pr: float, Re_lam: float, Re_turb: float) -> float:
+def nusselt(Re: float, Pr_04: float, Re_lam: float, Re_turb: float) -> float:
     """Nusselt number of fully developed flow in a tube, -.
 
     Laminar (``Re <= Re_lam``, uniform wall temperature): 3.66; turbulent
     (``Re >= Re_turb``, Dittus-Boelter for a gas being heated or cooled):
-    ``0.023 Re^0.8 Pr^0.4``; linear in ``Re`` in between.
+    ``0.023 Re^0.8 Pr^0.4``; linear in ``Re`` in between. ``Pr_04`` is ``Pr^0.4``, a constant
+    of the gas (a power less in every evaluation).
     """
     if Re <= Re_lam:
         return 3.66
-    turb = 0.023 * max(Re, Re_turb) ** 0.8 * Pr**0.4
+    turb = 0.023 * max(Re, Re_turb) ** 0.8 * Pr_04
     if Re >= Re_turb:
         return turb
     return 3.66 + (turb - 3.66) * (Re - Re_lam) / (Re_turb - Re_lam)
@@ -117,18 +118,20 @@ def nusselt(Re: float, Pr: float, Re_lam: float, Re_turb: float) -> float:
 
 @jitable
 def exit_temperature(T_in: float, T_w: float, q: float, L_t: float, D_t: float, mu: float,
-                     c_p: float, k_gas: float, Re_lam: float, Re_turb: float) -> float:
+                     c_p: float, k_gas: float, Pr_04: float, Re_lam: float,
+                     Re_turb: float) -> float:
     """Temperature of air leaving a tube it entered at ``T_in`` with mass flow ``q``, K.
 
     A quasi-steady heat exchanger at wall temperature ``T_w``:
     ``T_w + (T_in - T_w) exp(-NTU)``, ``NTU = h pi D_t L_t / (|q| c_p) = pi Nu k L_t / (|q| c_p)``
-    with ``h = Nu k / D_t``. A long thin tube delivers its air at the wall temperature; as
-    ``L_t -> 0`` the air passes unchanged, as if there were no tube.
+    with ``h = Nu k / D_t`` (:func:`nusselt`, ``Pr_04 = (mu c_p / k_gas)^0.4``). A long thin
+    tube delivers its air at the wall temperature; as ``L_t -> 0`` the air passes unchanged,
+    as if there were no tube.
     """
     if q == 0.0:
         return T_w
     Re = reynolds(q, D_t, mu)
-    ntu = math.pi * nusselt(Re, mu * c_p / k_gas, Re_lam, Re_turb) * k_gas * L_t / (abs(q) * c_p)
+    ntu = math.pi * nusselt(Re, Pr_04, Re_lam, Re_turb) * k_gas * L_t / (abs(q) * c_p)
     return T_w + (T_in - T_w) * math.exp(-ntu)
 
 
