@@ -90,7 +90,7 @@ def test_the_newton_matrix_is_factored_and_solved_as_numpy_solves_it():
         J[:, N_DYN:] = 0.0  # the quadratures feed nothing back
         gh = 10.0 ** rng.uniform(-6, -2)
         LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
-        C = np.empty((NY - N_DYN, N_DYN))
+        C = np.empty((N_DYN, NY - N_DYN))
         assert esdirk.newton_matrix(J, gh, LU, piv, C)
         r, x = rng.normal(size=NY), np.empty(NY)
         esdirk.solve(LU, piv, C, r, x)
@@ -100,4 +100,4 @@ def test_the_newton_matrix_is_factored_and_solved_as_numpy_solves_it():
     J = np.zeros((NY, NY))
     J[0, 0] = 1.0
     LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
-    assert not esdirk.newton_matrix(J, 1.0, LU, piv, np.empty((NY - N_DYN, N_DYN)))
+    assert not esdirk.newton_matrix(J, 1.0, LU, piv, np.empty((N_DYN, NY - N_DYN)))

@@ -549,7 +549,7 @@ class CompiledRun:
         self.rec = np.empty((record_capacity(setup) if self.record else 1, N_REC))
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
-                      np.zeros(N_DYN, dtype=np.int64), np.empty((NY - N_DYN, N_DYN)),
+                      np.zeros(N_DYN, dtype=np.int64), np.empty((N_DYN, NY - N_DYN)),
                       np.empty(N_EV), np.full(2, np.nan))
         self.step_index = 0
         self.steps: list[StepRecord] = []

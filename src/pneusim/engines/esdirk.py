@@ -153,7 +153,8 @@ def newton_matrix(J, gh, LU, piv, C):
 
     The quadratures' columns are zero, so
     ``M = [[A, 0], [-gh J_qd, I]]``: ``M^-1 r = (A^-1 r_d, r_q + gh J_qd A^-1 r_d)``.
-    Stores the LU factors of ``A`` with partial pivoting (``LU``, ``piv``) and ``gh J_qd``.
+    Stores the LU factors of ``A`` with partial pivoting (``LU``, ``piv``) and
+    ``C = (gh J_qd)^T`` (transposed: :func:`solve` adds it a column at a time).
     Returns False where ``A`` is singular.
     """
     for i in range(N_DYN):
@@ -161,9 +162,9 @@ def newton_matrix(J, gh, LU, piv, C):
             LU[i, j] = -gh * J[i, j]
         LU[i, i] += 1.0
     ok = lu_factor(LU, piv)
-    for i in range(NY - N_DYN):
-        for j in range(N_DYN):
-            C[i, j] = gh * J[N_DYN + i, j]
+    for j in range(N_DYN):
+        for i in range(NY - N_DYN):
+            C[j, i] = gh * J[N_DYN + i, j]
     return ok
 
 
@@ -202,29 +203,33 @@ def lu_factor(a, piv):
 
 @compiled(borrows=True)
 def solve(LU, piv, C, r, x):
-    """``x = (I - gamma h J)^-1 r`` with the stored LU factors and block."""
-    for i in range(N_DYN):
+    """``x = (I - gamma h J)^-1 r`` with the stored LU factors and block.
+
+    The row swaps first, then ``L`` (unit diagonal) forward and the quadratures' block a
+    column at a time (each ``x_i`` gathers its terms in the same order as a row at a time
+    would, and a column is a loop the compiler vectorises), then ``U`` backward by rows.
+    """
+    for i in range(NY):
         x[i] = r[i]
-    for i in range(N_DYN):  # the row swaps, then L (unit diagonal) forward
+    for i in range(N_DYN):
         p = piv[i]
         if p != i:
             tmp = x[i]
             x[i] = x[p]
             x[p] = tmp
-        s = x[i]
-        for j in range(i):
-            s -= LU[i, j] * x[j]
-        x[i] = s
-    for i in range(N_DYN - 1, -1, -1):  # U backward
+    for j in range(N_DYN):
+        xj = x[j]
+        for i in range(j + 1, N_DYN):
+            x[i] -= LU[i, j] * xj
+    for i in range(N_DYN - 1, -1, -1):
         s = x[i]
         for j in range(i + 1, N_DYN):
             s -= LU[i, j] * x[j]
         x[i] = s / LU[i, i]
-    for i in range(NY - N_DYN):
-        s = r[N_DYN + i]
-        for j in range(N_DYN):
-            s += C[i, j] * x[j]
-        x[N_DYN + i] = s
+    for j in range(N_DYN):
+        xj = x[j]
+        for i in range(NY - N_DYN):
+            x[N_DYN + i] += C[j, i] * xj
 
 
 @compiled(borrows=True)
