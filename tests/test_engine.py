@@ -108,6 +108,16 @@ def test_later_calls_of_a_run_go_straight_to_the_compiled_function(monkeypatch):
     assert fast.summary == slow.summary
 
 
+def test_a_plain_function_is_its_own_entry_point():
+    # numba absent or disabled (NUMBA_DISABLE_JIT): the engine's functions stay Python's
+    from pneusim.engines.cache import entry_point
+
+    def f(x):
+        return x
+
+    assert entry_point(f) is f
+
+
 def test_the_records_start_with_room_for_the_longest_run_within_bounds():
     from pneusim.engines import compiled, integrate
     from pneusim.engines.setup import set_up

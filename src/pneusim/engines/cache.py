@@ -251,12 +251,16 @@ def entry_point(dispatcher: Any) -> Any:
     about a hundred fields) costs twice the call itself. A run whose arguments keep their
     types calls the dispatcher once, to have it checked and compiled or loaded, and the
     function it chose from then on. Kept per dispatcher and its count of signatures (a
-    dispatcher's own list of them hashes every type, 0.1 ms).
+    dispatcher's own list of them hashes every type, 0.1 ms). A plain function (numba
+    absent or disabled) is itself.
     """
-    n = len(dispatcher.overloads)
+    overloads = getattr(dispatcher, "overloads", None)
+    if overloads is None:
+        return dispatcher
+    n = len(overloads)
     kept = _ENTRIES.get(id(dispatcher))
     if kept is None or kept[0] != n:
-        only = next(iter(dispatcher.overloads.values())).entry_point if n == 1 else dispatcher
+        only = next(iter(overloads.values())).entry_point if n == 1 else dispatcher
         kept = _ENTRIES[id(dispatcher)] = (n, only)
     return kept[1]
 
