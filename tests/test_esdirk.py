@@ -80,8 +80,18 @@ def test_each_scheme_matches_the_reference_path(name):
 
 
 def test_the_newton_matrix_is_factored_and_solved_as_numpy_solves_it():
+    from numba import njit
+
     from pneusim.engines import esdirk
     from pneusim.model.layout import N_DYN, NY
+
+    @njit
+    def factor_and_solve(J, gh, LU, piv, C, r, x):
+        # the engine's helpers are called from compiled code only
+        ok = esdirk.newton_matrix(J, gh, LU, piv, C)
+        if ok:
+            esdirk.solve(LU, piv, C, r, x)
+        return ok
 
     rng = np.random.default_rng(7)
     for _ in range(20):
@@ -91,13 +101,13 @@ def test_the_newton_matrix_is_factored_and_solved_as_numpy_solves_it():
         gh = 10.0 ** rng.uniform(-6, -2)
         LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
         C = np.empty((N_DYN, NY - N_DYN))
-        assert esdirk.newton_matrix(J, gh, LU, piv, C)
         r, x = rng.normal(size=NY), np.empty(NY)
-        esdirk.solve(LU, piv, C, r, x)
+        assert factor_and_solve(J, gh, LU, piv, C, r, x)
         M = np.eye(NY) - gh * J
         assert np.allclose(x, np.linalg.solve(M, r), rtol=1e-9, atol=1e-12 * np.abs(x).max())
     # a singular dynamic block is reported, not divided by
     J = np.zeros((NY, NY))
     J[0, 0] = 1.0
     LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
-    assert not esdirk.newton_matrix(J, 1.0, LU, piv, np.empty((N_DYN, NY - N_DYN)))
+    assert not factor_and_solve(J, 1.0, LU, piv, np.empty((N_DYN, NY - N_DYN)), np.zeros(NY),
+                                np.empty(NY))

@@ -116,13 +116,18 @@ def compiled(*, entry: bool = False, borrows: bool = False,
              **options: Any) -> Callable[[Callable[..., Any]], Any]:
     """``numba.njit`` with caching under :data:`CACHE_DIR` only (or none at all).
 
-    ``entry``: the function is called from Python (see :func:`will_compile`).
-    ``borrows``: the function only reads and writes the arrays it is given (it makes, keeps
-    and returns none), so it is compiled without reference counting, as the model's
-    functions are (:func:`pneusim.model._jit.jitable`).
+    ``entry``: the function is called from Python (see :func:`will_compile`); the others
+    are called only from compiled code, so numba makes them no wrappers for Python callers
+    or for first-class use (``no_cpython_wrapper``, ``no_cfunc_wrapper``): a wrapper unboxes
+    every argument, the model's constants field by field, and made a quarter of the
+    first compile. ``borrows``: the function only reads and writes the arrays it is given
+    (it makes, keeps and returns none), so it is compiled without reference counting, as
+    the model's functions are (:func:`pneusim.model._jit.jitable`).
     """
     if borrows:
         options["_nrt"] = False
+    if not entry:
+        options.update(no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
     def wrap(f: Callable[..., Any]) -> Any:
         saved = numba_config.CACHE_DIR

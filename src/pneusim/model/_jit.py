@@ -32,6 +32,9 @@ def jitable(f: F) -> F:
     counts its caller holds suffice. Counted, every call would add and take one reference
     per array argument, each an atomic operation, which on this model's many small calls
     took a large share of the engine's time; a function that tried to allocate an array
-    would fail to compile, not leak.
+    would fail to compile, not leak. Compiled code alone calls the compiled version, so it
+    gets no wrappers for Python callers (:func:`pneusim.engines.cache.compiled`).
     """
-    return _register(_nrt=False)(f) if HAVE_NUMBA else f
+    if not HAVE_NUMBA:
+        return f
+    return _register(_nrt=False, no_cpython_wrapper=True, no_cfunc_wrapper=True)(f)
