@@ -7,7 +7,7 @@ import pneusim
 from pneusim.engines.esdirk import SCHEMES
 from pneusim.engines.options import SCHEMES as OPTION_SCHEMES
 
-ORDERS = {"trbdf2": (2, 3), "esdirk3": (3, 2)}
+ORDERS = {"trbdf2": (2, 3), "esdirk3": (3, 2), "esdirk4": (4, 3)}
 """Each scheme's order and its embedded order."""
 
 

@@ -19,7 +19,9 @@ embedded order. The schemes (:data:`SCHEMES`), all L-stable and stiffly accurate
 - ``trbdf2``: TR-BDF2 (Bank et al., 1985; Hosea and Shampine, 1996), 3 stages, order 2
   with an embedded order 3;
 - ``esdirk3``: ESDIRK3(2)4L[2]SA (Kennedy and Carpenter, 2016, NASA/TM-2016-219173),
-  4 stages, order 3 (embedded 2).
+  4 stages, order 3 (embedded 2);
+- ``esdirk4``: ESDIRK4(3)6L[2]SA, the implicit half of ARK4(3)6L[2]SA (Kennedy and
+  Carpenter, 2003, Appl. Numer. Math. 44, 139-181), 6 stages, order 4 (embedded 3).
 
 Newton starts the first stage from Euler's step and every later one from the quadratic
 through ``y``, ``K_0`` and the stage before; the last slope of the error estimate is the
@@ -103,6 +105,15 @@ SCHEMES: dict[str, Scheme] = {
          1.271273597302152167844715894135642876535,
          0.5351555969526961314807914656106793867813],
         [0.0, 2 * _G3, 0.6, 1.0], 2, 3.0),
+    "esdirk4": _scheme(
+        [[0.0], [1 / 4, 1 / 4], [8611 / 62500, -1743 / 31250, 1 / 4],
+         [5012029 / 34652500, -654441 / 2922500, 174375 / 388108, 1 / 4],
+         [15267082809 / 155376265600, -71443401 / 120774400, 730878875 / 902184768,
+          2285395 / 8070912, 1 / 4],
+         [82889 / 524892, 0.0, 15625 / 83664, 69875 / 102672, -2260 / 8211, 1 / 4]],
+        [4586570599 / 29645900160, 0.0, 178811875 / 945068544, 814220225 / 1159782912,
+         -3700637 / 11593932, 61727 / 225920],
+        [0.0, 1 / 2, 83 / 250, 31 / 50, 17 / 20, 1.0], 3, 3.0),
 }
 """The schemes by name (coefficients as published, see the module's text)."""
 

@@ -12,7 +12,7 @@ from ..params import Component, param
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853")
 """scipy's integration methods the scipy engine offers."""
 ENGINES = ("scipy", "compiled")
-SCHEMES = ("trbdf2", "esdirk3")
+SCHEMES = ("trbdf2", "esdirk3", "esdirk4")
 """The compiled engine's integrators (:mod:`pneusim.engines.esdirk`)."""
 
 
@@ -26,9 +26,9 @@ class SolverOptions(Component):
                         "integrators (the readable reference)", choices=ENGINES)
     method: str = param("Radau", "-", "scipy integration method (engine scipy)",
                         choices=METHODS)
-    scheme: str = param("trbdf2", "-", "the compiled engine's integrator: TR-BDF2 (order 2) or "
-                        "ESDIRK3(2)4L[2]SA (order 3, fewer steps at tight rtol; engine "
-                        "compiled)", choices=SCHEMES)
+    scheme: str = param("trbdf2", "-", "the compiled engine's integrator: TR-BDF2 (order 2), "
+                        "ESDIRK3(2)4L[2]SA (order 3) or ESDIRK4(3)6L[2]SA (order 4; fewer "
+                        "steps at tight rtol; engine compiled)", choices=SCHEMES)
     rtol: float = param(1e-6, "-", "relative tolerance (atol = rtol x typical state size)",
                         gt=0, lt=0.1)
     max_step: float = param(1e-2, "s", "largest integration step (also at most one tube "
