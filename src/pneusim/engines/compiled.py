@@ -56,8 +56,8 @@ N_EV = 2 * friction.N_EVENTS + 1
 OK = STATE_OK
 
 # Slots of the float and integer run-state vectors kept between calls of integrate_span.
-S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX = range(7)
-N_S = 7
+S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV = range(8)
+N_S = 8
 (J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
  J_RESUME, J_NNEWT) = range(12)
 N_J = 12
@@ -184,9 +184,10 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     counts) are updated in place, so a run is any sequence of calls: one per scenario step,
     or one per controller sample.
 
-    ``carry = (f0, J, LU, piv, C, g_old, pv)`` keeps the integrator's own state (the slope,
-    the Jacobian, the Newton matrix's factors, the event values, the tubes' node pressures
-    the next evaluation starts from) so that a call that stops at its step
+    ``carry = (f0, J, LU, piv, C, g_old, pv, prev)`` keeps the integrator's own state (the
+    slope, the Jacobian, the Newton matrix's factors, the event values, the tubes' node
+    pressures the next evaluation starts from, and the start and slope of the step before,
+    from which the next step's first stage is predicted) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
 
@@ -214,7 +215,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     A, e_w, c_st, gamma, exponent, slow_newton = scheme
     n_st = c_st.size
     sig, sign, thr, level = cond
-    f0, J, LU, piv, C, g_old, pv = carry
+    f0, J, LU, piv, C, g_old, pv, prev = carry
     f1 = np.empty(NY)
     K = np.empty((n_st, NY))
     fz = np.empty(NY)
@@ -245,6 +246,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     iv[J_RESUME] = 0
     fresh = iv[J_FRESH] == 1
     h_matrix = sv[S_HMATRIX]
+    h_prev = sv[S_HPREV]
     t_bound = sv[S_TBOUND]
     while t < t_end and not hit and status == OK:
         if resume:  # go on where the last call paused, with the integrator's state kept
@@ -261,6 +263,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             n_jev += 1
             fresh = True
             h_matrix = -1.0
+            h_prev = 0.0  # no step before this one to predict from
             events(y, k, d, sig, sign, thr, g_old)
         switched = False
         while not switched:
@@ -284,12 +287,18 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 # a singular matrix is handled as a failed Newton, below
                 ok = esdirk.newton_matrix(J, gh, LU, piv, C)
             # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
-            # B_i = y + h sum_{j<i} a_ij K_j; predictor: Euler for the first, then the
-            # quadratic through y, f0 and the last stage Z_{i-1} ---
+            # B_i = y + h sum_{j<i} a_ij K_j; predictor: for the first, the cubic through the
+            # step before (its start, its end and their slopes) carried on, or Euler where
+            # there is none or this step is more than twice as long; then the quadratic
+            # through y, f0 and the last stage Z_{i-1} ---
             tolerance_weights(y, y, k, rtol, atol, wt)
             for i in range(NY):
                 K[0, i] = f0[i]
-                z[i] = y[i] + c_st[1] * h * f0[i]
+            if 0.0 < h <= 2.0 * h_prev:
+                esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, f0, z)
+            else:
+                for i in range(NY):
+                    z[i] = y[i] + c_st[1] * h * f0[i]
             iters = 0
             for st in range(1, n_st):
                 if not ok:
@@ -427,6 +436,10 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     hn = send_waves(t1, y1, k, d, ht, hw, hn, dy, out, waves, pv)
                 else:  # waves holds the waves sent at t + h, from the check above
                     hn = store_waves(t1, ht, hw, hn, waves)
+            h_prev = t1 - t
+            for i in range(NY):
+                prev[0, i] = y[i]
+                prev[1, i] = f0[i]
             t = t1
             for i in range(NY):
                 y[i] = y1[i]
@@ -449,6 +462,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     sv[S_TLAST] = t_last_event
     sv[S_TBOUND] = t_bound
     sv[S_HMATRIX] = h_matrix
+    sv[S_HPREV] = h_prev
     iv[J_FRESH] = 1 if fresh else 0
     iv[J_HN] = hn
     iv[J_NREC] = nrec
@@ -550,7 +564,7 @@ class CompiledRun:
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
                       np.zeros(N_DYN, dtype=np.int64), np.empty((N_DYN, NY - N_DYN)),
-                      np.empty(N_EV), np.full(2, np.nan))
+                      np.empty(N_EV), np.full(2, np.nan), np.zeros((2, NY)))
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list[Sample] = []

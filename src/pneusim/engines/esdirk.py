@@ -23,9 +23,11 @@ embedded order. The schemes (:data:`SCHEMES`), all L-stable and stiffly accurate
 - ``esdirk4``: ESDIRK4(3)6L[2]SA, the implicit half of ARK4(3)6L[2]SA (Kennedy and
   Carpenter, 2003, Appl. Numer. Math. 44, 139-181), 6 stages, order 4 (embedded 3).
 
-Newton starts the first stage from Euler's step and every later one from the quadratic
-through ``y``, ``K_0`` and the stage before; the last slope of the error estimate is the
-evaluation at the step's end (the next step's ``K_0``).
+Newton starts the first stage from the cubic Hermite interpolant of the step before carried
+on to the stage (:func:`hermite_on`; Euler's step after a restart, or where the step is more
+than twice the one before), and every later one from the quadratic through ``y``, ``K_0``
+and the stage before; the last slope of the error estimate is the evaluation at the step's
+end (the next step's ``K_0``).
 
 The stage loop and the error norm are written out in the loop of
 :func:`pneusim.engines.compiled.integrate_span`, whose comments name each step: called as
@@ -255,6 +257,23 @@ def hermite(s, h, y0, f0, y1, f1, out):
     for i in range(y0.size):
         out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
     keep_resting_positions(out, y0, f0, f1)
+
+
+@compiled(borrows=True)
+def hermite_on(s, h, prev, y1, f1, out):
+    """The cubic Hermite interpolant of a step carried on to ``t0 + s h`` (``s > 1``).
+
+    The step of length ``h`` ran from ``prev[0]`` (slope ``prev[1]``) to ``y1`` (slope
+    ``f1``); the first stage of the next step starts its Newton iteration there.
+    """
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = s3 - 2.0 * s2 + s
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = s3 - s2
+    for i in range(y1.size):
+        out[i] = h00 * prev[0, i] + h10 * h * prev[1, i] + h01 * y1[i] + h11 * h * f1[i]
 
 
 @compiled(borrows=True)
