@@ -246,14 +246,17 @@ def solve(LU, piv, C, r, x):
 
 
 @compiled(borrows=True)
-def hermite(s, h, y0, f0, y1, f1, out):
-    """Cubic Hermite interpolant at ``t0 + s h`` (bodies at rest stay exactly put)."""
+def hermite_basis(s):
+    """The cubic Hermite basis at ``s`` (0 to 1 over a step): ``(h00, h10, h01, h11)``."""
     s2 = s * s
     s3 = s2 * s
-    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
-    h10 = s3 - 2.0 * s2 + s
-    h01 = -2.0 * s3 + 3.0 * s2
-    h11 = s3 - s2
+    return 2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2
+
+
+@compiled(borrows=True)
+def hermite(s, h, y0, f0, y1, f1, out):
+    """Cubic Hermite interpolant at ``t0 + s h`` (bodies at rest stay exactly put)."""
+    h00, h10, h01, h11 = hermite_basis(s)
     for i in range(y0.size):
         out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
     keep_resting_positions(out, y0, f0, f1)
@@ -266,12 +269,7 @@ def hermite_on(s, h, prev, y1, f1, out):
     The step of length ``h`` ran from ``prev[0]`` (slope ``prev[1]``) to ``y1`` (slope
     ``f1``); the first stage of the next step starts its Newton iteration there.
     """
-    s2 = s * s
-    s3 = s2 * s
-    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
-    h10 = s3 - 2.0 * s2 + s
-    h01 = -2.0 * s3 + 3.0 * s2
-    h11 = s3 - s2
+    h00, h10, h01, h11 = hermite_basis(s)
     for i in range(y1.size):
         out[i] = h00 * prev[0, i] + h10 * h * prev[1, i] + h01 * y1[i] + h11 * h * f1[i]
 
