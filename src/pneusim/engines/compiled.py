@@ -235,7 +235,6 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     g_tmp = np.empty(N_EV)
     waves = np.empty(hw.shape[1])
     if record_here:
-        nrec = iv[J_NREC]
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
             rec = room_for_rows(rec, nrec, 1)
             iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
@@ -437,11 +436,10 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 else:  # waves holds the waves sent at t + h, from the check above
                     hn = store_waves(t1, ht, hw, hn, waves)
             h_prev = t1 - t
-            for i in range(NY):
+            t = t1
+            for i in range(NY):  # the step just taken is the one before the next
                 prev[0, i] = y[i]
                 prev[1, i] = f0[i]
-            t = t1
-            for i in range(NY):
                 y[i] = y1[i]
                 f0[i] = f1[i]
             for e in range(N_EV):

@@ -285,8 +285,7 @@ def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, r, delta, pv
     """
     nrm_prev = 0.0
     for it in range(NEWTON_MAXIT):
-        assembly.evaluate_from(ts, x, k, d, ht, hw, hn, fx, out, pv[0], pv[1])
-        assembly.node_pressures(out, pv)
+        slope(ts, x, k, d, ht, hw, hn, fx, out, pv)
         for i in range(NY):
             r[i] = -(x[i] - b[i] - gh * fx[i])
         solve(LU, piv, C, r, delta)
