@@ -34,7 +34,7 @@ from pneusim.engines.options import SCHEMES
 KEYS = ("extension_time_s", "retraction_time_s", "supply_air_kg")
 TASK = pneusim.Scenario("two-cycles", pneusim.reference_task(False).steps,
                         pneusim.reference_task(False).initial, cycles=2)
-CASES = ((0.0, 1e-4), (0.0, 1e-6), (0.0, 1e-8), (1.0, 1e-4), (1.0, 1e-6))
+CASES = ((0.0, 1e-4), (0.0, 1e-6), (0.0, 1e-8), (1.0, 1e-4), (1.0, 1e-6), (1.0, 1e-8))
 """``(tube.L_t, rtol)`` of each row."""
 
 

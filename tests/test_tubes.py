@@ -548,22 +548,93 @@ def test_exit_temperature():
 # -- wave history -------------------------------------------------------------------------------
 
 
-def test_wave_history_interpolates():
-    h = WaveHistory(0.0, np.array([1.0, 2.0]))
-    h.append(1.0, np.array([3.0, 6.0]))
-    h.append(3.0, np.array([7.0, 2.0]))
-    assert h.at(0.5, 0) == pytest.approx(2.0)
-    assert h.at(0.5, 1) == pytest.approx(4.0)
-    assert h.at(2.0, 0) == pytest.approx(5.0)  # 3 + (7 - 3) * 0.5
-    assert h.at(2.5, 1) == pytest.approx(3.0)  # 6 + (2 - 6) * 0.75
-    assert h.at(1.0, 1) == pytest.approx(6.0)
-    assert h.at(3.0, 0) == 7.0
-    assert h.t_last == 3.0
+def _one(x: float) -> np.ndarray:
+    return np.array([x])
+
+
+def test_wave_history_is_the_cubic_hermite_interpolant():
+    # Any cubic that is monotone between the stored times is reproduced exactly from its
+    # values and slopes at uneven times, and a history of two waves keeps them apart.
+    def w(t):
+        return 2.0 + 3.0 * t - 1.5 * t**2 + 0.7 * t**3
+
+    def dw(t):
+        return 3.0 - 3.0 * t + 2.1 * t**2  # > 0 everywhere
+
+    times = [0.0, 0.3, 1.0, 1.1, 2.5]
+    h = WaveHistory(0.0, np.array([w(0.0), 5.0]))
+    h.restart(np.array([dw(0.0), 0.0]))
+    for t in times[1:]:
+        h.append(t, np.array([w(t), 5.0]), np.array([dw(t), 0.0]))
+    for t in np.linspace(0.0, 2.5, 37):
+        assert h.at(t, 0) == pytest.approx(w(t), rel=1e-13, abs=1e-13)
+        assert h.at(t, 1) == pytest.approx(5.0, rel=1e-15)
+    # by hand, on (0.3, 1.0) at s = 0.5: the mean of the ends plus dt/8 (w'0 - w'1)
+    s_mid = 0.5 * (w(0.3) + w(1.0)) + 0.7 / 8.0 * (dw(0.3) - dw(1.0))
+    assert h.at(0.65, 0) == pytest.approx(s_mid, rel=1e-14)
+    assert h.t_last == 2.5
+
+
+def test_wave_history_error_is_fourth_order():
+    # A sine sampled every dt with its slopes, where it rises: the largest error falls 16
+    # times for each halving of dt (a linear history's would fall 4 times), below
+    # dt^4 / 384 (the bound of the cubic Hermite interpolant, max |sin''''| = 1).
+    def worst(dt):
+        ts = np.arange(0.0, 1.4 + dt / 2, dt)
+        h = WaveHistory(0.0, _one(0.0))
+        h.restart(_one(1.0))
+        for t in ts[1:]:
+            h.append(float(t), _one(math.sin(t)), _one(math.cos(t)))
+        fine = np.linspace(0.0, ts[-1], 4001)
+        return max(abs(h.at(float(t), 0) - math.sin(t)) for t in fine)
+
+    e1, e2 = worst(0.2), worst(0.1)
+    assert e1 <= 0.2**4 / 384.0
+    assert e2 <= 0.1**4 / 384.0
+    assert 14.0 < e1 / e2 < 18.0
+
+
+def test_wave_history_keeps_the_slopes_on_either_side_of_a_switch():
+    # w = |t - 1|: the slope -1 before the switch at t = 1, +1 after it; both intervals are
+    # straight lines, read exactly.
+    h = WaveHistory(0.0, _one(1.0))
+    h.restart(_one(-1.0))
+    h.append(1.0, _one(0.0), _one(-1.0))
+    h.restart(_one(1.0))
+    h.append(2.0, _one(1.0), _one(1.0))
+    for t in (0.25, 0.5, 0.9, 1.0, 1.1, 1.5, 1.75):
+        assert h.at(t, 0) == pytest.approx(abs(t - 1.0), rel=1e-14, abs=1e-15)
+
+
+def test_wave_history_is_monotone_between_its_times():
+    # Slopes against the change, or far too steep, are limited (Fritsch-Carlson): the
+    # wave stays between its values at the interval's ends, and a wave at rest stays put
+    # whatever slopes were stored (a stiff chamber's can be huge).
+    h = WaveHistory(0.0, _one(1e5))
+    h.restart(_one(-5e8))
+    h.append(1e-3, _one(2e5), _one(9e9))
+    h.append(2e-3, _one(2e5), _one(-3e9))
+    h.append(3e-3, _one(1e5), _one(4e7))
+    fine = np.linspace(0.0, 3e-3, 301)
+    got = np.array([h.at(float(t), 0) for t in fine])
+    assert got.min() >= 1e5 and got.max() <= 2e5 * (1.0 + 1e-15)  # (rounding)
+    assert np.all(np.diff(got[:101]) >= -1e-9) and np.all(np.diff(got[200:]) <= 1e-9)
+    assert got[100:201] == pytest.approx(2e5, rel=1e-15)
+    # a sine across its crest: the interval holding the crest is read as flat as a linear
+    # history, no higher than the values at its ends
+    ts = np.arange(0.0, 3.01, 0.25)
+    s = WaveHistory(0.0, _one(0.0))
+    s.restart(_one(1.0))
+    for t in ts[1:]:
+        s.append(float(t), _one(math.sin(t)), _one(math.cos(t)))
+    crest = [s.at(float(t), 0) for t in np.linspace(1.5, 1.75, 11)]
+    assert max(crest) <= max(math.sin(1.5), math.sin(1.75))
 
 
 def test_wave_history_before_start_is_rest_value():
     h = WaveHistory(0.2, np.array([5e5]))
-    h.append(0.3, np.array([6e5]))
+    h.restart(_one(1e6))
+    h.append(0.3, np.array([6e5]), _one(1e6))
     assert h.at(0.0, 0) == 5e5
     assert h.at(-1.0, 0) == 5e5
     assert h.at(0.2, 0) == 5e5
@@ -571,20 +642,53 @@ def test_wave_history_before_start_is_rest_value():
 
 def test_wave_history_refuses_the_future():
     h = WaveHistory(0.0, np.array([1.0]))
-    h.append(1.0, np.array([2.0]))
+    h.append(1.0, np.array([2.0]), _one(0.0))
     with pytest.raises(RuntimeError, match="transport delay"):
         h.at(1.001, 0)
     with pytest.raises(ValueError, match="precedes"):
-        h.append(0.5, np.array([0.0]))
+        h.append(0.5, np.array([0.0]), _one(0.0))
 
 
 def test_wave_history_same_time_replaces_and_grows():
     h = WaveHistory(0.0, np.array([0.0]), capacity=2)
-    h.append(1.0, np.array([1.0]))
-    h.append(1.0, np.array([10.0]))  # replaces
+    h.restart(_one(10.0))
+    h.append(1.0, np.array([1.0]), _one(10.0))
+    h.append(1.0, np.array([10.0]), _one(10.0))  # replaces
     assert h.at(1.0, 0) == 10.0
     for k in range(2, 10):  # beyond the initial capacity
-        h.append(float(k), np.array([10.0 * k]))
+        h.append(float(k), np.array([10.0 * k]), _one(10.0))
     assert h.t_last == 9.0
     assert h.at(8.5, 0) == pytest.approx(85.0)
     assert h.at(0.5, 0) == pytest.approx(5.0)
+
+
+def test_wave_slopes_at_the_chamber_end_are_twice_the_chamber_pressure_rate():
+    # With the arriving wave steady (the line held 1 bar above the chambers before t = 0),
+    # the chamber end sends w = 2 P1 - c_arr (p = c_arr + Z_c q, w = p + Z_c q, p = P1), so
+    # its slope is 2 dP1/dt, forwards and backwards alike, while the line fills chamber 1.
+    import pneusim
+    from pneusim.engines.setup import set_up
+    from pneusim.model import assembly
+    from pneusim.model.layout import NO, NY
+
+    st = set_up(pneusim.System(), pneusim.reference_task(False), pneusim.SolverOptions())
+    k, y, d = st.k, st.y0.copy(), st.d0.copy()
+    hist = WaveHistory(0.0, st.w0 + 1e5)
+    n = st.w0.size
+    f, out = np.empty(NY), np.empty(NO)
+    assembly.evaluate(0.0, y, k, d, hist.t, hist.w, hist.n, f, out)
+    w = np.zeros(2 * n)
+    assembly.emitted_waves(0.0, k, hist.t, hist.w, hist.n, out, w)
+    P1 = assembly.chamber_states(y, k)[0]
+    assert w[2 * k.n_seg - 1] == pytest.approx(2.0 * P1 - (st.w0[2 * k.n_seg - 1] + 1e5),
+                                                abs=1e-10 * P1)
+    eps = 1e-9
+    dP1 = (assembly.chamber_states(y + eps * f, k)[0]
+           - assembly.chamber_states(y - eps * f, k)[0]) / (2.0 * eps)
+    assert dP1 > 1e5  # the line fills the chamber
+    for delta in (1e-9, -1e-9):
+        assembly.wave_slopes(0.0, y, f, delta, k, d, hist.t, hist.w, hist.n, w, np.empty(NY),
+                             np.empty(NY), np.empty(NO), np.empty(n), math.nan, math.nan)
+        assert w[n + 2 * k.n_seg - 1] == pytest.approx(2.0 * dP1, rel=1e-5)
+        # the junctions' waves read the history alone: steady
+        assert w[n + k.n_seg - 1] == 0.0

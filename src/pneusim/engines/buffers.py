@@ -57,18 +57,29 @@ def room_for_waves(t, ht, hw, hn, tau_keep):
 
 @compiled(borrows=True)
 def store_waves(t, ht, hw, hn, w):
-    """Append the waves ``w`` sent at ``t`` (room made first); returns the new count.
+    """Append the waves sent at ``t`` and their slopes (room made first); the new count.
 
-    A value at the last stored time replaces it.
+    ``w`` holds the ``n`` waves, then their ``n`` slopes, which the row keeps for the
+    intervals before and after ``t`` alike (:func:`pneusim.model.tubes.wave_in`). A value
+    at the last stored time replaces it.
     """
-    if hn > 0 and t <= ht[hn - 1]:
-        for j in range(w.size):
-            hw[hn - 1, j] = w[j]
-        return hn
-    ht[hn] = t
-    for j in range(w.size):
-        hw[hn, j] = w[j]
-    return hn + 1
+    if not (hn > 0 and t <= ht[hn - 1]):
+        hn += 1
+    ht[hn - 1] = t
+    n = w.size // 2
+    for j in range(n):
+        hw[hn - 1, j] = w[j]
+        hw[hn - 1, n + j] = w[n + j]
+        hw[hn - 1, 2 * n + j] = w[n + j]
+    return hn
+
+
+@compiled(borrows=True)
+def restart_waves(hw, hn, w):
+    """The slopes ``w[n:2n]`` as the last stored row's after its time: a switch's there."""
+    n = w.size // 2
+    for j in range(n):
+        hw[hn - 1, 2 * n + j] = w[n + j]
 
 
 @compiled(borrows=True)

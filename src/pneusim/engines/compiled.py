@@ -45,7 +45,14 @@ from ..model.layout import (
     tolerance_weights,
 )
 from . import esdirk, rules
-from .buffers import record, record_to, room_for_rows, room_for_waves, store_waves
+from .buffers import (
+    record,
+    record_to,
+    restart_waves,
+    room_for_rows,
+    room_for_waves,
+    store_waves,
+)
 from .cache import compiled, entry_point, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
 from .interrupts import CHUNK, Guard
@@ -164,10 +171,17 @@ def copy_state(y, to):
 
 
 @compiled(borrows=True)
-def send_waves(t, y, k, d, ht, hw, hn, dy, out, waves, pv):
-    """Store the waves the tubes send at ``(t, y)`` (room made first); returns the count."""
-    esdirk.slope(t, y, k, d, ht, hw, hn, dy, out, pv)
+def send_waves(t, y, delta, k, d, ht, hw, hn, f, yp, dy, out, waves, wp, pv):
+    """Store the waves the tubes send at ``(t, y)`` and their slopes (room made first).
+
+    Returns the count. The slopes are a difference over ``delta`` (negative: backward) in
+    the present modes (:func:`pneusim.model.assembly.wave_slopes`); ``f``, ``yp``, ``dy``
+    and ``out`` are overwritten.
+    """
+    esdirk.slope(t, y, k, d, ht, hw, hn, f, out, pv)
     assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
+    assembly.wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv[0],
+                         pv[1])
     return store_waves(t, ht, hw, hn, waves)
 
 
@@ -233,7 +247,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     ye = np.empty(NY)
     g_new = np.empty(N_EV)
     g_tmp = np.empty(N_EV)
-    waves = np.empty(hw.shape[1])
+    nw = hw.shape[1] // 3  # the waves, their slopes before and after (tubes.wave_in)
+    waves = np.empty(2 * nw)  # the waves sent at one time, then their slopes
+    wp = np.empty(nw)
     if record_here:
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
             rec = room_for_rows(rec, nrec, 1)
@@ -257,6 +273,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 continue
             # --- (re)start: slope, Jacobian and event values at the present point ---
             esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
+            if k.has_tube:  # the waves' slopes from here on, in the present modes
+                assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
+                assembly.wave_slopes(t, y, f0, rules.slope_step(h, t), k, d, ht, hw, hn,
+                                     waves, yp, dy, out, wp, pv[0], pv[1])
+                restart_waves(hw, hn, waves)
+                n_fev += 1
             esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
             n_fev += 1 + N_DYN
             n_jev += 1
@@ -360,7 +382,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             if k.has_tube:
                 # out holds the outputs at t + h: the waves the tubes would send there.
                 assembly.emitted_waves(t + h, k, ht, hw, hn, out, waves)
-                dw = rules.wave_change(waves, hw[hn - 1], k.Ps)
+                dw = rules.wave_change(waves, hw[hn - 1], nw, k.Ps)
                 if rules.wave_rejects(dw, h, k.tau):
                     n_rej += 1
                     h *= rules.wave_retry_factor(dw)
@@ -410,7 +432,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
-                    hn = send_waves(te, ye, k, d, ht, hw, hn, dy, out, waves, pv)
+                    hn = send_waves(te, ye, -rules.slope_step(s_best * h, te), k, d, ht, hw,
+                                    hn, fz, yp, dy, out, waves, wp, pv)
+                    n_fev += 2
                 same_time = rules.same_time_events(te, t_last_event, same_time)
                 t_last_event = te
                 if same_time > rules.MAX_SAME_TIME_EVENTS:
@@ -432,9 +456,14 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
                 if t1 != t + h:  # snapped to the bound: the waves sent there
-                    hn = send_waves(t1, y1, k, d, ht, hw, hn, dy, out, waves, pv)
+                    hn = send_waves(t1, y1, -rules.slope_step(h, t1), k, d, ht, hw, hn, fz, yp,
+                                    dy, out, waves, wp, pv)
+                    n_fev += 2
                 else:  # waves holds the waves sent at t + h, from the check above
+                    assembly.wave_slopes(t1, y1, f1, -rules.slope_step(h, t1), k, d, ht, hw, hn,
+                                         waves, yp, dy, out, wp, pv[0], pv[1])
                     hn = store_waves(t1, ht, hw, hn, waves)
+                    n_fev += 1
             h_prev = t1 - t
             t = t1
             for i in range(NY):  # the step just taken is the one before the next
@@ -548,9 +577,9 @@ class CompiledRun:
         self.d = setup.d0.copy()
         w0 = setup.w0 if setup.w0.size else np.zeros(1)
         self.ht = np.empty(1024)
-        self.hw = np.empty((1024, w0.size))
+        self.hw = np.zeros((1024, 3 * w0.size))  # the waves, their slopes before and after
         self.ht[0] = 0.0
-        self.hw[0, :] = w0
+        self.hw[0, : w0.size] = w0  # the lines at rest
         self.sv = np.zeros(N_S)
         self.sv[S_H] = setup.first_step
         self.sv[S_TLAST] = -1.0

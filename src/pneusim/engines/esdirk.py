@@ -51,6 +51,7 @@ import numpy as np
 
 from ..model import assembly
 from ..model.layout import N_DYN, NY, keep_resting_positions
+from ..model.tubes import hermite_basis
 from . import rules
 from .cache import compiled
 
@@ -243,14 +244,6 @@ def solve(LU, piv, C, r, x):
         xj = x[j]
         for i in range(NY - N_DYN):
             x[N_DYN + i] += C[j, i] * xj
-
-
-@compiled(borrows=True)
-def hermite_basis(s):
-    """The cubic Hermite basis at ``s`` (0 to 1 over a step): ``(h00, h10, h01, h11)``."""
-    s2 = s * s
-    s3 = s2 * s
-    return 2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2
 
 
 @compiled(borrows=True)

@@ -6,8 +6,9 @@ The scipy engine calls these from Python, the compiled engine from machine code 
 - A stretch of held commands is integrated to its end or to the end of the bridge's
   opening ramp, whichever comes first (:func:`span_bound`): the ramp's corner is a kink in
   the right-hand side. A stretch shorter than :func:`negligible` is skipped.
-- The tubes' delay history is linear between accepted steps, so a step may change the waves
-  the tubes send by at most :data:`WAVE_STEP` of the supply pressure
+- The tubes' delay history holds the waves and their slopes (a forward difference over
+  :func:`slope_step`) at the accepted steps, and a step may change the waves the tubes send
+  by at most :data:`WAVE_STEP` of the supply pressure
   (:func:`wave_change`, :func:`wave_rejects`); a rejected step is retried shorter
   (:func:`wave_retry_factor`) and the next step may grow only as far as the waves allow
   (:func:`wave_growth`).
@@ -63,10 +64,10 @@ def span_bound(t: float, t_end: float, d: np.ndarray, k: Constants) -> float:
 
 
 @jitable
-def wave_change(w: np.ndarray, w_last: np.ndarray, Ps: float) -> float:
-    """Largest change of the waves ``w`` from the last stored ``w_last``, per ``Ps``."""
+def wave_change(w: np.ndarray, w_last: np.ndarray, n: int, Ps: float) -> float:
+    """Largest change of the ``n`` waves ``w`` from the last stored ``w_last``, per ``Ps``."""
     dw = 0.0
-    for j in range(w.size):
+    for j in range(n):
         dw = max(dw, abs(w[j] - w_last[j]))
     return dw / Ps
 
@@ -87,6 +88,20 @@ def wave_retry_factor(dw: float) -> float:
 def wave_growth(dw: float) -> float:
     """The most the next step may grow after one that changed the waves by ``dw``."""
     return max(0.2, 0.9 * WAVE_STEP / dw) if dw > 0.0 else 5.0
+
+
+@jitable
+def slope_step(h: float, t: float) -> float:
+    """The time step of the waves' slopes' difference at ``t``, next to a step ``h`` long, s.
+
+    ``1e-4 h``: its truncation error is then some ten thousand times below the interpolation
+    error of a linear history of the same step, while the node solves' rounding (``1e-13``
+    of the pressure, :func:`pneusim.model.tubes.valve_end_node`) stays below ``1e-9`` of the
+    waves' size; at least ``1e-10`` of the time. A step's end takes the difference
+    backwards (the slope of the step), a restart forwards (that of the new modes): neither
+    reads the delay history past its last time.
+    """
+    return max(1e-4 * h, 1e-10 * max(1.0, abs(t)))
 
 
 @jitable

@@ -11,7 +11,8 @@ restarted there with the new discrete state:
 - valve and bridge commands, which change only where the driver
   (:mod:`pneusim.engines.driver`) sets them.
 
-The transport delay of the tubes reads the waves of the accepted past from a
+The transport delay of the tubes reads the waves of the accepted past (and their slopes,
+after each switch those of the new modes) from a
 :class:`~pneusim.model.tubes.WaveHistory`; every step is at most one segment delay long, so
 no stage of any step can ask for a value not yet computed, and no step may change the waves
 by more than the rules allow.
@@ -72,6 +73,8 @@ class ScipyRun:
         self._no_w = np.zeros((1, 1))
         self._out = np.zeros(NO)
         self._w = np.zeros(assembly.n_waves(self.k))
+        self._ws = np.zeros(2 * self._w.size)  # waves, then their slopes
+        self._wp = np.zeros(self._w.size)
         self.rows_t: list[float] = []
         self.rows_y: list[np.ndarray] = []
         self.rows_o: list[np.ndarray] = []
@@ -144,10 +147,27 @@ class ScipyRun:
         assembly.emitted_waves(t, self.k, h.t, h.w, h.n, self.outputs(t, y), self._w)
         return self._w
 
+    def waves_and_slopes(self, t: float, y: np.ndarray, ahead: bool) -> np.ndarray:
+        """The waves sent at ``(t, y)`` and their slopes in the present modes (a buffer).
+
+        The slopes after ``t`` (``ahead``: a restart) or before it (a step's end).
+        """
+        f = np.empty(NY)
+        h = self.hist
+        assembly.evaluate(t, y, self.k, self.d, h.t, h.w, h.n, f, self._out)
+        assembly.emitted_waves(t, self.k, h.t, h.w, h.n, self._out, self._ws)  # ws[:n]
+        delta = rules.slope_step(self.h_last, t) * (1.0 if ahead else -1.0)
+        assembly.wave_slopes(t, y, f, delta, self.k, self.d, h.t, h.w, h.n, self._ws,
+                             np.empty(NY), self._dy, np.empty(NO), self._wp, math.nan,
+                             math.nan)
+        return self._ws
+
     def store_waves(self, t: float, y: np.ndarray) -> None:
-        """Append the waves sent at ``(t, y)`` to the delay history."""
+        """Append the waves sent at ``(t, y)`` and their slopes to the delay history."""
         if self.hist is not None:
-            self.hist.append(t, self.waves_sent(t, y))
+            n = self._w.size
+            ws = self.waves_and_slopes(t, y, False)
+            self.hist.append(t, ws[:n], ws[n:])
 
     def events(self, y: np.ndarray) -> np.ndarray:
         """The event functions in state ``y``: the bodies' and the step's condition."""
@@ -218,6 +238,8 @@ class ScipyRun:
         Returns ``"condition"`` when the step's condition ended it, else None (the caller
         restarts from the run's present time).
         """
+        if self.hist is not None:  # the waves' slopes from here on, in the present modes
+            self.hist.restart(self.waves_and_slopes(self.t, self.y, True)[self._w.size:])
         solver = self.make_solver(self.t, self.y, t_bound)
         cap = min(self.max_step, self.wave_step)  # the step limit it was made with
         g_old = self.events(self.y)
@@ -289,7 +311,8 @@ class ScipyRun:
         """
         h = t_new - t_old
         hist = self.hist
-        dw = rules.wave_change(self.waves_sent(t_new, y_new), hist.w[hist.n - 1], self.k.Ps)
+        dw = rules.wave_change(self.waves_sent(t_new, y_new), hist.w[hist.n - 1], self._w.size,
+                               self.k.Ps)
         if rules.wave_rejects(dw, h, self.k.tau):
             self.wave_step = h * rules.wave_retry_factor(dw)
             self.h_last = self.wave_step

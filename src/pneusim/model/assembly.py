@@ -294,11 +294,11 @@ def evaluate_from(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.n
     if k.has_tube:
         N = k.n_seg
         tq = t - k.tau
-        lo, hi, frac = tubes.wave_bracket(ht, hn, tq)  # one search for the four waves
-        c1v = tubes.wave_in(hw, lo, hi, frac, N)
-        c1c = tubes.wave_in(hw, lo, hi, frac, N - 1)
-        c2v = tubes.wave_in(hw, lo, hi, frac, 3 * N)
-        c2c = tubes.wave_in(hw, lo, hi, frac, 3 * N - 1)
+        br = tubes.wave_bracket(ht, hn, tq)  # one search for the four waves
+        c1v = tubes.wave_in(hw, br, N)
+        c1c = tubes.wave_in(hw, br, N - 1)
+        c2v = tubes.wave_in(hw, br, 3 * N)
+        c2c = tubes.wave_in(hw, br, 3 * N - 1)
         q1 = tubes.chamber_end_flow(c1c, P1, k.Zc)
         q2 = tubes.chamber_end_flow(c2c, P2, k.Zc)
         # A closed cushion: air leaves only through its needle (it enters by the check valve).
@@ -502,22 +502,48 @@ def emitted_waves(t: float, k: Constants, ht: np.ndarray, hw: np.ndarray, hn: in
     N = k.n_seg
     tq = t - k.tau
     T_line = k.T_w
-    lo, hi, frac = tubes.wave_bracket(ht, hn, tq)  # one search for every wave
+    br = tubes.wave_bracket(ht, hn, tq)  # one search for every wave
     for tube in range(2):
         o = 2 * N * tube
         q_line = (out[O_QSUP1] - out[O_QEX1]) if tube == 0 else (out[O_QSUP2] - out[O_QEX2])
         q_ch = out[O_QIN1] if tube == 0 else out[O_QIN2]
-        c_valve = tubes.wave_in(hw, lo, hi, frac, o + N)
-        c_chamber = tubes.wave_in(hw, lo, hi, frac, o + N - 1)
+        c_valve = tubes.wave_in(hw, br, o + N)
+        c_chamber = tubes.wave_in(hw, br, o + N - 1)
         w[o] = c_valve + 2.0 * k.Zc * q_line
         w[o + 2 * N - 1] = c_chamber - 2.0 * k.Zc * q_ch
         for j in range(N - 1):
-            c_left = tubes.wave_in(hw, lo, hi, frac, o + j)
-            c_right = tubes.wave_in(hw, lo, hi, frac, o + N + j + 1)
+            c_left = tubes.wave_in(hw, br, o + j)
+            c_right = tubes.wave_in(hw, br, o + N + j + 1)
             qj = tubes.junction_flow(c_left, c_right, k.Zc, N - 1, k.L_t, k.D_t, k.A_t, k.mu,
                                      k.R, T_line, k.Re_lam, k.Re_turb)
             w[o + N + j] = c_left - 2.0 * k.Zc * qj
             w[o + j + 1] = c_right + 2.0 * k.Zc * qj
+
+
+@jitable
+def wave_slopes(t: float, y: np.ndarray, f: np.ndarray, delta: float, k: Constants,
+                d: np.ndarray, ht: np.ndarray, hw: np.ndarray, hn: int, w: np.ndarray,
+                yp: np.ndarray, dy: np.ndarray, out: np.ndarray, wp: np.ndarray,
+                pv1_start: float, pv2_start: float) -> None:
+    """Fill ``w[n:2n]`` with the time derivatives of the waves ``w[:n]`` sent at ``(t, y)``.
+
+    A one-sided difference over ``delta`` (s; negative: backward, the slope before ``t``)
+    along the state's slope ``f``: the waves sent at ``(t + delta, y + delta f)``
+    (:func:`evaluate_from`, its nodes started from ``pv1_start``, ``pv2_start``, and
+    :func:`emitted_waves`) go to ``wp`` (``n`` long); ``yp``, ``dy`` and ``out`` are
+    overwritten. Pa/s. The history the difference reads must reach ``t + delta - tau``. The
+    waves' history interpolates between steps with these slopes
+    (:func:`pneusim.model.tubes.wave_at`).
+    """
+    tp = t + delta
+    dt = tp - t  # the difference the times can represent
+    for i in range(NY):
+        yp[i] = y[i] + dt * f[i]
+    evaluate_from(tp, yp, k, d, ht, hw, hn, dy, out, pv1_start, pv2_start)
+    emitted_waves(tp, k, ht, hw, hn, out, wp)
+    n = wp.size
+    for j in range(n):
+        w[n + j] = (wp[j] - w[j]) / dt
 
 
 def initial_waves(k: Constants, P1: float, P2: float) -> np.ndarray:

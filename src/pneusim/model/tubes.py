@@ -26,6 +26,13 @@ segment's other end ``tau`` earlier; the wave an end sends is ``w = p + Z_c q``.
   ``|q| <= c_arr / (2 Z_c)``, so that no wave leaving it is negative.
 - The line holds air: what enters it leaves it or stays in it (its content is the integral
   of its end flows). It starts at rest at the pressure of the chamber it feeds.
+- The delay reads the waves sent ``tau`` earlier from a history of the accepted steps:
+  the waves and their time derivatives at each step's end, and the cubic Hermite
+  interpolant of them in between (:func:`wave_at`). Its error is fourth order in the step,
+  like that of the integrators' own dense output, so the delay's error falls with the
+  tolerance as the states' does (a linear history's, second order, did not). Its slopes
+  are limited so that it is monotone between two stored times (:func:`wave_in`): no wave
+  arrives outside the values it was sent with.
 - Air passing through exchanges heat with the wall as in a quasi-steady heat exchanger
   (:func:`exit_temperature`): a long tube delivers it at the wall temperature, a very short
   one unchanged.
@@ -46,9 +53,9 @@ from .orifice import ORIFICE, edge_flow_gradient, leak_flow, subsonic_factor
 
 WAVE_STEP = 0.05
 """Largest change of a tube's waves over one integration step, as a fraction of the supply
-pressure. The delay history is linear between steps; a wave that changes much within one
-step arrives distorted and air is lost or made in transit, so both engines shorten such a
-step (down to :data:`WAVE_H_MIN` of a segment's delay)."""
+pressure. A wave that changes much within one step is interpolated in the delay history over
+a long stretch, and air is lost or made in transit, so both engines shorten such a step
+(down to :data:`WAVE_H_MIN` of a segment's delay)."""
 WAVE_H_MIN = 1.0 / 64.0
 """Fraction of a segment's delay below which a step is not shortened for the waves."""
 
@@ -316,16 +323,30 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
 
 
 @jitable
-def wave_bracket(ts: np.ndarray, n: int, t: float) -> tuple[int, int, float]:
-    """Where time ``t`` lies in a history's times ``ts[:n]`` (increasing): ``(lo, hi, frac)``.
+def hermite_basis(s: float) -> tuple[float, float, float, float]:
+    """The cubic Hermite basis at ``s`` (0 to 1 over an interval): ``(h00, h10, h01, h11)``.
 
-    The wave sent at ``t`` is ``ws[lo] + frac (ws[hi] - ws[lo])`` (:func:`wave_in`), the
-    same bracket for every wave sent at that time. Before the first time the first waves
-    hold (the line at rest): ``(0, 0, 0)``. A time past the last stored one is an error: no
+    ``x(s) = h00 x_0 + h10 dt x'_0 + h01 x_1 + h11 dt x'_1`` over an interval ``dt`` long,
+    from the values ``x_0, x_1`` and the slopes ``x'_0, x'_1`` at its ends.
+    """
+    s2 = s * s
+    s3 = s2 * s
+    return 2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2
+
+
+@jitable
+def wave_bracket(ts: np.ndarray, n: int, t: float
+                 ) -> tuple[int, int, float, float, float, float, float]:
+    """Where time ``t`` lies in a history's times ``ts[:n]`` (increasing), and its weights.
+
+    Returns ``(lo, hi, h00, h10, h01, h11, dt)``: the interval ``ts[lo]`` to ``ts[hi]``,
+    ``dt`` long, and the cubic Hermite basis at ``t`` in it (:func:`hermite_basis`), from
+    which :func:`wave_in` reads every wave sent at that time. Before the first time the
+    first waves hold (the line at rest). A time past the last stored one is an error: no
     step may read a future value.
     """
     if t <= ts[0]:
-        return 0, 0, 0.0
+        return 0, 0, 1.0, 0.0, 0.0, 0.0, 1.0
     last = ts[n - 1]
     if t >= last:
         if t > last * (1.0 + 1e-12) + 1e-15:
@@ -333,7 +354,7 @@ def wave_bracket(ts: np.ndarray, n: int, t: float) -> tuple[int, int, float]:
                 "transport delay: a wave past the last computed time was asked for "
                 "(a step longer than the delay)"
             )
-        return n - 1, n - 1, 0.0
+        return n - 1, n - 1, 1.0, 0.0, 0.0, 0.0, 1.0
     lo = 0
     hi = n - 1
     while hi - lo > 1:
@@ -342,55 +363,93 @@ def wave_bracket(ts: np.ndarray, n: int, t: float) -> tuple[int, int, float]:
             lo = mid
         else:
             hi = mid
-    return lo, hi, (t - ts[lo]) / (ts[hi] - ts[lo])
+    dt = ts[hi] - ts[lo]
+    h00, h10, h01, h11 = hermite_basis((t - ts[lo]) / dt)
+    return lo, hi, h00, h10, h01, h11, dt
 
 
 @jitable
-def wave_in(ws: np.ndarray, lo: int, hi: int, frac: float, k: int) -> float:
-    """Wave ``k`` at the bracket ``(lo, hi, frac)`` of :func:`wave_bracket`, Pa."""
-    return ws[lo, k] + frac * (ws[hi, k] - ws[lo, k])
+def wave_in(ws: np.ndarray, br: tuple[int, int, float, float, float, float, float],
+            k: int) -> float:
+    """Wave ``k`` at the bracket ``br`` of :func:`wave_bracket`, Pa.
+
+    A history row holds the ``n`` waves, then their slopes on the interval before (``n``
+    columns on), then on the interval after (``2 n`` on), Pa/s: the two differ where the
+    right-hand side jumps (a switch), equal elsewhere. The slopes are limited so that the
+    interval's cubic is monotone (Fritsch and Carlson, 1980): no slope against the change
+    over the interval, and ``(s_0^2 + s_1^2) dt^2 <= 9 dw^2``. The wave then stays between
+    its values at the interval's ends, so no line end is sent a wave below both (a
+    negative one, say, from a slope made steep by a stiff chamber); at an extremum inside
+    an interval the cubic is as flat as a linear history.
+    """
+    lo, hi, h00, h10, h01, h11, dt = br
+    n = ws.shape[1] // 3
+    w0 = ws[lo, k]
+    w1 = ws[hi, k]
+    dw = w1 - w0
+    m0 = 0.0
+    m1 = 0.0
+    if dw != 0.0:
+        m0 = max(0.0, ws[lo, 2 * n + k] * dt / dw)  # the slopes per secant (their alpha,
+        m1 = max(0.0, ws[hi, n + k] * dt / dw)  # beta), at least 0
+        r = m0 * m0 + m1 * m1
+        if r > 9.0:
+            c = 3.0 / math.sqrt(r)
+            m0 *= c
+            m1 *= c
+    return h00 * w0 + h01 * w1 + (h10 * m0 + h11 * m1) * dw
 
 
 @jitable
 def wave_at(ts: np.ndarray, ws: np.ndarray, n: int, t: float, k: int) -> float:
-    """Wave ``k`` sent at time ``t``, interpolated linearly in a history, Pa.
+    """Wave ``k`` sent at time ``t``, interpolated in a history, Pa.
 
-    ``ts[:n]`` are the stored times (increasing), ``ws[:n, k]`` the waves
+    ``ts[:n]`` are the stored times (increasing), ``ws[:n]`` the rows of waves and slopes
     (:func:`wave_bracket`, :func:`wave_in`).
     """
-    lo, hi, frac = wave_bracket(ts, n, t)
-    return wave_in(ws, lo, hi, frac, k)
+    return wave_in(ws, wave_bracket(ts, n, t), k)
 
 
 class WaveHistory:
-    """Waves sent by every segment end, at the accepted times, for the transport delay.
+    """Waves sent by every segment end and their slopes, at the accepted times.
 
-    ``at(t)`` interpolates linearly; before the first time it returns the first waves (the
-    line at rest). Asking for a time past the last stored one is an error: no step may read
-    a future value.
+    The delay reads it between the stored times as a cubic Hermite interpolant of the waves
+    and their slopes (:func:`wave_at`); before the first time the first waves hold (the line
+    at rest). Asking for a time past the last stored one is an error: no step may read a
+    future value. A row holds the waves, their slopes before and their slopes after the
+    time (:func:`wave_in`).
     """
 
     def __init__(self, t0: float, w0: np.ndarray, capacity: int = 4096) -> None:
         self.n = 1
+        self.n_waves = w0.size
         self.t = np.empty(capacity)
-        self.w = np.empty((capacity, w0.size))
+        self.w = np.zeros((capacity, 3 * w0.size))
         self.t[0] = t0
-        self.w[0] = w0
+        self.w[0, : w0.size] = w0
 
-    def append(self, t: float, w: np.ndarray) -> None:
-        """Store the waves sent at time ``t`` (replacing a value stored at the same time)."""
+    def append(self, t: float, w: np.ndarray, slopes: np.ndarray) -> None:
+        """Store the waves ``w`` sent at time ``t`` and their ``slopes`` (Pa/s).
+
+        A value at the last stored time replaces it.
+        """
         last = self.t[self.n - 1]
         if t < last:
             raise ValueError(f"wave history: time {t!r} precedes the last stored {last!r}")
-        if t == last:
-            self.w[self.n - 1] = w
-            return
-        if self.n == self.t.size:
-            self.t = np.concatenate([self.t, np.empty(self.t.size)])
-            self.w = np.concatenate([self.w, np.empty_like(self.w)])
-        self.t[self.n] = t
-        self.w[self.n] = w
-        self.n += 1
+        if t > last:
+            if self.n == self.t.size:
+                self.t = np.concatenate([self.t, np.empty(self.t.size)])
+                self.w = np.concatenate([self.w, np.empty_like(self.w)])
+            self.n += 1
+        m = self.n_waves
+        self.t[self.n - 1] = t
+        self.w[self.n - 1, :m] = w
+        self.w[self.n - 1, m: 2 * m] = slopes
+        self.w[self.n - 1, 2 * m:] = slopes
+
+    def restart(self, slopes: np.ndarray) -> None:
+        """The waves' slopes after the last stored time: those of a switch made there."""
+        self.w[self.n - 1, 2 * self.n_waves:] = slopes
 
     @property
     def t_last(self) -> float:
@@ -398,5 +457,5 @@ class WaveHistory:
         return float(self.t[self.n - 1])
 
     def at(self, t: float, k: int) -> float:
-        """Wave ``k`` sent at time ``t`` (linear interpolation), Pa."""
+        """Wave ``k`` sent at time ``t`` (cubic Hermite interpolation), Pa."""
         return float(wave_at(self.t, self.w, self.n, t, k))
