@@ -163,6 +163,21 @@ def test_a_result_counts_the_integrators_work(engine):
     assert least <= res.n_fev / res.n_steps < 20.0
 
 
+def test_with_tubes_the_results_converge_as_the_tolerance_tightens():
+    # The delay history's error falls with the step like the integrator's own (cubic
+    # Hermite, fourth order): the stroke times and the supply air at rtol 1e-8 and 1e-9
+    # are within 1e-6 and 1e-7 of those at 1e-10. With a linear history (second order, its
+    # error unseen by the step control) they were 1.9e-6 apart even at 1e-9.
+    task = pneusim.reference_task(False)
+    keys = ("extension_time_s", "retraction_time_s", "supply_air_kg")
+    runs = {rtol: pneusim.simulate(scenario=task, options=pneusim.SolverOptions(rtol=rtol))
+            for rtol in (1e-8, 1e-9, 1e-10)}
+    for rtol, bound in ((1e-8, 1e-6), (1e-9, 1e-7)):
+        for key in keys:
+            assert runs[rtol].summary[key] == pytest.approx(runs[1e-10].summary[key],
+                                                            rel=bound), (rtol, key)
+
+
 def test_scipy_lsoda_takes_the_longer_steps_the_tubes_allow_again():
     # LSODA keeps the step limit it was made with; after a transient the run makes it again
     # once the waves allow twice as long a step (16,807 steps before, 2,840 since)
