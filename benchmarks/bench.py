@@ -164,9 +164,10 @@ def real_time_factor(quick: bool) -> None:
         if run.k.has_tube:
             fewest = run.t / run.k.tau
             print(f"     bound: no step may exceed one segment's delay ({run.k.tau * 1e3:.2f} "
-                  f"ms), so at least {fewest:.0f} steps; at 3 evaluations per step (two "
-                  f"implicit stages and the end slope) and nothing else, the real-time "
-                  f"factor could be at most {run.t / (fewest * 3 * warm):.0f}")
+                  f"ms), so at least {fewest:.0f} steps; at 4 evaluations per step (two "
+                  f"implicit stages, the end slope and the waves' slopes) and nothing "
+                  f"else, the real-time factor could be at most "
+                  f"{run.t / (fewest * 4 * warm):.0f}")
 
 
 def batches(sizes: list[int], rtol: float) -> None:

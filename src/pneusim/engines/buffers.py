@@ -25,6 +25,7 @@ from ..model.layout import (
     REC_Y,
     keep_chambers_between,
 )
+from ..model.tubes import interval_tangents
 from .cache import compiled
 from .esdirk import hermite
 
@@ -60,8 +61,9 @@ def store_waves(t, ht, hw, hn, w):
     """Append the waves sent at ``t`` and their slopes (room made first); the new count.
 
     ``w`` holds the ``n`` waves, then their ``n`` slopes, which the row keeps for the
-    intervals before and after ``t`` alike (:func:`pneusim.model.tubes.wave_in`). A value
-    at the last stored time replaces it.
+    intervals before and after ``t`` alike, and the tangents of the interval that ends
+    there (:data:`pneusim.model.tubes.HISTORY_BLOCKS`). A value at the last stored time
+    replaces it.
     """
     if not (hn > 0 and t <= ht[hn - 1]):
         hn += 1
@@ -71,6 +73,8 @@ def store_waves(t, ht, hw, hn, w):
         hw[hn - 1, j] = w[j]
         hw[hn - 1, n + j] = w[n + j]
         hw[hn - 1, 2 * n + j] = w[n + j]
+    if hn > 1:
+        interval_tangents(ht, hw, hn - 1)
     return hn
 
 

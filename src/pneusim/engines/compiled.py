@@ -44,6 +44,7 @@ from ..model.layout import (
     state_problem,
     tolerance_weights,
 )
+from ..model.tubes import HISTORY_BLOCKS
 from . import esdirk, rules
 from .buffers import (
     record,
@@ -247,7 +248,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     ye = np.empty(NY)
     g_new = np.empty(N_EV)
     g_tmp = np.empty(N_EV)
-    nw = hw.shape[1] // 3  # the waves, their slopes before and after (tubes.wave_in)
+    nw = hw.shape[1] // HISTORY_BLOCKS  # the waves' count
     waves = np.empty(2 * nw)  # the waves sent at one time, then their slopes
     wp = np.empty(nw)
     if record_here:
@@ -577,7 +578,7 @@ class CompiledRun:
         self.d = setup.d0.copy()
         w0 = setup.w0 if setup.w0.size else np.zeros(1)
         self.ht = np.empty(1024)
-        self.hw = np.zeros((1024, 3 * w0.size))  # the waves, their slopes before and after
+        self.hw = np.zeros((1024, HISTORY_BLOCKS * w0.size))
         self.ht[0] = 0.0
         self.hw[0, : w0.size] = w0  # the lines at rest
         self.sv = np.zeros(N_S)

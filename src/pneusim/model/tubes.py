@@ -56,6 +56,11 @@ WAVE_STEP = 0.05
 pressure. A wave that changes much within one step is interpolated in the delay history over
 a long stretch, and air is lost or made in transit, so both engines shorten such a step
 (down to :data:`WAVE_H_MIN` of a segment's delay)."""
+HISTORY_BLOCKS = 5
+"""Blocks of a delay history's row, each as wide as the waves: the waves sent at the row's
+time, their slopes before it and after it (Pa/s; the two differ at a switch, whose new
+modes change the slopes), and the tangents of the interval that ends there
+(:func:`interval_tangents`), Pa."""
 WAVE_H_MIN = 1.0 / 64.0
 """Fraction of a segment's delay below which a step is not shortened for the waves."""
 
@@ -336,17 +341,17 @@ def hermite_basis(s: float) -> tuple[float, float, float, float]:
 
 @jitable
 def wave_bracket(ts: np.ndarray, n: int, t: float
-                 ) -> tuple[int, int, float, float, float, float, float]:
+                 ) -> tuple[int, int, float, float, float, float]:
     """Where time ``t`` lies in a history's times ``ts[:n]`` (increasing), and its weights.
 
-    Returns ``(lo, hi, h00, h10, h01, h11, dt)``: the interval ``ts[lo]`` to ``ts[hi]``,
-    ``dt`` long, and the cubic Hermite basis at ``t`` in it (:func:`hermite_basis`), from
-    which :func:`wave_in` reads every wave sent at that time. Before the first time the
+    Returns ``(lo, hi, h00, h10, h01, h11)``: the interval ``ts[lo]`` to ``ts[hi]`` and the
+    cubic Hermite basis at ``t`` in it (:func:`hermite_basis`), from which :func:`wave_in`
+    reads every wave sent at that time. Before the first time the
     first waves hold (the line at rest). A time past the last stored one is an error: no
     step may read a future value.
     """
     if t <= ts[0]:
-        return 0, 0, 1.0, 0.0, 0.0, 0.0, 1.0
+        return 0, 0, 1.0, 0.0, 0.0, 0.0
     last = ts[n - 1]
     if t >= last:
         if t > last * (1.0 + 1e-12) + 1e-15:
@@ -354,7 +359,7 @@ def wave_bracket(ts: np.ndarray, n: int, t: float
                 "transport delay: a wave past the last computed time was asked for "
                 "(a step longer than the delay)"
             )
-        return n - 1, n - 1, 1.0, 0.0, 0.0, 0.0, 1.0
+        return n - 1, n - 1, 1.0, 0.0, 0.0, 0.0
     lo = 0
     hi = n - 1
     while hi - lo > 1:
@@ -363,41 +368,51 @@ def wave_bracket(ts: np.ndarray, n: int, t: float
             lo = mid
         else:
             hi = mid
-    dt = ts[hi] - ts[lo]
-    h00, h10, h01, h11 = hermite_basis((t - ts[lo]) / dt)
-    return lo, hi, h00, h10, h01, h11, dt
+    return (lo, hi) + hermite_basis((t - ts[lo]) / (ts[hi] - ts[lo]))
 
 
 @jitable
-def wave_in(ws: np.ndarray, br: tuple[int, int, float, float, float, float, float],
-            k: int) -> float:
+def interval_tangents(ts: np.ndarray, ws: np.ndarray, i: int) -> None:
+    """The tangents of the interval from row ``i - 1`` to row ``i`` of a history, into row ``i``.
+
+    For each wave, ``dt`` times its slope after ``ts[i - 1]`` and before ``ts[i]`` (blocks 2
+    and 1 of :data:`HISTORY_BLOCKS`), limited so that the interval's cubic is monotone
+    (Fritsch and Carlson, 1980): no tangent against the change ``dw`` over the interval,
+    and the two together at most ``3 |dw|`` long. The wave then stays between its values
+    at the interval's ends, so no line end is sent a wave below both (a negative one, say,
+    from a slope made steep by a stiff chamber); at an extremum inside an interval the
+    cubic is as flat as a linear history. Written once per interval, when its end is stored,
+    so that reading the history is only the cubic's sum (:func:`wave_in`).
+    """
+    n = ws.shape[1] // HISTORY_BLOCKS
+    dt = ts[i] - ts[i - 1]
+    for k in range(n):
+        dw = ws[i, k] - ws[i - 1, k]
+        m0 = 0.0
+        m1 = 0.0
+        if dw != 0.0:
+            m0 = max(0.0, ws[i - 1, 2 * n + k] * dt / dw)  # the tangents per change (the
+            m1 = max(0.0, ws[i, n + k] * dt / dw)  # paper's alpha and beta), at least 0
+            r = m0 * m0 + m1 * m1
+            if r > 9.0:
+                c = 3.0 / math.sqrt(r)
+                m0 *= c
+                m1 *= c
+        ws[i, 3 * n + k] = m0 * dw
+        ws[i, 4 * n + k] = m1 * dw
+
+
+@jitable
+def wave_in(ws: np.ndarray, br: tuple[int, int, float, float, float, float], k: int) -> float:
     """Wave ``k`` at the bracket ``br`` of :func:`wave_bracket`, Pa.
 
-    A history row holds the ``n`` waves, then their slopes on the interval before (``n``
-    columns on), then on the interval after (``2 n`` on), Pa/s: the two differ where the
-    right-hand side jumps (a switch), equal elsewhere. The slopes are limited so that the
-    interval's cubic is monotone (Fritsch and Carlson, 1980): no slope against the change
-    over the interval, and ``(s_0^2 + s_1^2) dt^2 <= 9 dw^2``. The wave then stays between
-    its values at the interval's ends, so no line end is sent a wave below both (a
-    negative one, say, from a slope made steep by a stiff chamber); at an extremum inside
-    an interval the cubic is as flat as a linear history.
+    The cubic Hermite sum of the interval's end values and its tangents
+    (:func:`interval_tangents`, kept in the row at the interval's end).
     """
-    lo, hi, h00, h10, h01, h11, dt = br
-    n = ws.shape[1] // 3
-    w0 = ws[lo, k]
-    w1 = ws[hi, k]
-    dw = w1 - w0
-    m0 = 0.0
-    m1 = 0.0
-    if dw != 0.0:
-        m0 = max(0.0, ws[lo, 2 * n + k] * dt / dw)  # the slopes per secant (their alpha,
-        m1 = max(0.0, ws[hi, n + k] * dt / dw)  # beta), at least 0
-        r = m0 * m0 + m1 * m1
-        if r > 9.0:
-            c = 3.0 / math.sqrt(r)
-            m0 *= c
-            m1 *= c
-    return h00 * w0 + h01 * w1 + (h10 * m0 + h11 * m1) * dw
+    lo, hi, h00, h10, h01, h11 = br
+    n = ws.shape[1] // HISTORY_BLOCKS
+    return (h00 * ws[lo, k] + h01 * ws[hi, k] + h10 * ws[hi, 3 * n + k]
+            + h11 * ws[hi, 4 * n + k])
 
 
 @jitable
@@ -416,15 +431,14 @@ class WaveHistory:
     The delay reads it between the stored times as a cubic Hermite interpolant of the waves
     and their slopes (:func:`wave_at`); before the first time the first waves hold (the line
     at rest). Asking for a time past the last stored one is an error: no step may read a
-    future value. A row holds the waves, their slopes before and their slopes after the
-    time (:func:`wave_in`).
+    future value. A row holds the blocks of :data:`HISTORY_BLOCKS`.
     """
 
     def __init__(self, t0: float, w0: np.ndarray, capacity: int = 4096) -> None:
         self.n = 1
         self.n_waves = w0.size
         self.t = np.empty(capacity)
-        self.w = np.zeros((capacity, 3 * w0.size))
+        self.w = np.zeros((capacity, HISTORY_BLOCKS * w0.size))
         self.t[0] = t0
         self.w[0, : w0.size] = w0
 
@@ -445,11 +459,13 @@ class WaveHistory:
         self.t[self.n - 1] = t
         self.w[self.n - 1, :m] = w
         self.w[self.n - 1, m: 2 * m] = slopes
-        self.w[self.n - 1, 2 * m:] = slopes
+        self.w[self.n - 1, 2 * m: 3 * m] = slopes
+        if self.n > 1:
+            interval_tangents(self.t, self.w, self.n - 1)
 
     def restart(self, slopes: np.ndarray) -> None:
         """The waves' slopes after the last stored time: those of a switch made there."""
-        self.w[self.n - 1, 2 * self.n_waves:] = slopes
+        self.w[self.n - 1, 2 * self.n_waves: 3 * self.n_waves] = slopes
 
     @property
     def t_last(self) -> float:
