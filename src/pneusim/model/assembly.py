@@ -152,11 +152,10 @@ def initial_state(y: np.ndarray, k: Constants, P1: float, T1: float, P2: float,
         T1 = k.T_w
         T2 = k.T_w
     V1, V2 = cylinder.volumes(y[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
-    c_v = k.R / (k.kappa - 1.0)
     y[I_M1] = P1 * V1 / (k.R * T1)
-    y[I_U1] = y[I_M1] * c_v * T1
+    y[I_U1] = y[I_M1] * k.c_v * T1
     y[I_M2] = P2 * V2 / (k.R * T2)
-    y[I_U2] = y[I_M2] * c_v * T2
+    y[I_U2] = y[I_M2] * k.c_v * T2
 
 
 def starting_state(k: Constants, init: dict[str, float],

@@ -47,6 +47,7 @@ def _table_column(s: System, column: int) -> tuple[float, ...]:
 
 DERIVED: dict[str, tuple[type, Callable[[System], Any]]] = {
     "c_p": (float, lambda s: s.gas.c_p),
+    "c_v": (float, lambda s: s.gas.c_v),
     "Pr_04": (float, lambda s: (s.gas.mu * s.gas.c_p / s.gas.k) ** 0.4),
     "C1": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[0]),
     "C2": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[1]),
@@ -72,7 +73,8 @@ DERIVED: dict[str, tuple[type, Callable[[System], Any]]] = {
     "tab_b": (tuple, lambda s: _table_column(s, 2)),
 }
 """Derived constants: name -> (type, how it follows from the system). Each documented where
-the model uses it: ``c_p`` specific heat at constant pressure, ``Pr_04`` the power
+the model uses it: ``c_p`` and ``c_v`` the specific heats at constant pressure and volume
+(J/(kg K)), ``Pr_04`` the power
 ``Pr^0.4`` of the Prandtl number ``mu c_p / k_gas`` in the tube's Nusselt number, ``C1``,
 ``C2``, ``p_cr`` the flow constants of eq. (9), ``A1``, ``A2``, ``Ar`` the piston and rod
 areas, ``M`` the moving mass of eq. (1), ``has_tube``, the tube's bore area ``A_t``, wave

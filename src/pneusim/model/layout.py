@@ -170,7 +170,7 @@ def state_scales(k: Any) -> np.ndarray:
     s[I_XS] = k.x_s_max
     s[I_VS] = 0.1
     s[I_M1] = s[I_M2] = m_ref
-    s[I_U1] = s[I_U2] = m_ref * k.R / (k.kappa - 1.0) * k.T_w
+    s[I_U1] = s[I_U2] = m_ref * k.c_v * k.T_w
     s[I_MSUP1:I_Q1] = m_ref
     s[I_Q1:] = m_ref * k.R * k.T_w
     return s
@@ -202,11 +202,10 @@ def tolerance_weights(y0: np.ndarray, y1: np.ndarray, k: Any, rtol: float, atol:
         wt[i] = atol[i] + rtol * max(abs(y0[i]), abs(y1[i]))
     V1a, V2a = volumes(y0[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
     V1b, V2b = volumes(y1[I_X], k.L, k.A1, k.A2, k.V01, k.V02)
-    c_v = k.R / (k.kappa - 1.0)
     for i_m, i_u, V in ((I_M1, I_U1, min(V1a, V1b)), (I_M2, I_U2, min(V2a, V2b))):
         a_m = min(atol[i_m], PRESSURE_SLACK * rtol * k.Ps * V / (k.R * k.T_w))
         wt[i_m] = a_m + rtol * max(abs(y0[i_m]), abs(y1[i_m]))
-        wt[i_u] = min(atol[i_u], a_m * c_v * k.T_w) + rtol * max(abs(y0[i_u]), abs(y1[i_u]))
+        wt[i_u] = min(atol[i_u], a_m * k.c_v * k.T_w) + rtol * max(abs(y0[i_u]), abs(y1[i_u]))
 
 
 def difference_scales(k: Any) -> np.ndarray:
@@ -219,11 +218,10 @@ def difference_scales(k: Any) -> np.ndarray:
     the difference would straddle the kink there (Newton then fails step after step).
     """
     s = state_scales(k)
-    c_v = k.R / (k.kappa - 1.0)
     for i_m, i_u, V0 in ((I_M1, I_U1, k.V01), (I_M2, I_U2, k.V02)):
         m0 = k.Pa * V0 / (k.R * k.T_w)
         s[i_m] = min(s[i_m], m0)
-        s[i_u] = min(s[i_u], m0 * c_v * k.T_w)
+        s[i_u] = min(s[i_u], m0 * k.c_v * k.T_w)
     return s
 
 
