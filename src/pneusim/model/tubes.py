@@ -86,6 +86,13 @@ def reynolds(q: float, D_t: float, mu: float) -> float:
 
 
 @jitable
+def _three_quarters(x: float) -> float:
+    """``x^(3/4)`` as ``sqrt(x) sqrt(sqrt(x))``: three square roots cost less than a power."""
+    r = math.sqrt(x)
+    return r * math.sqrt(r)
+
+
+@jitable
 def resistance_gradient(Re: float, mu: float, D_t: float, Re_lam: float,
                         Re_turb: float) -> tuple[float, float]:
     """Flow resistance ``R_t`` of eq. (4)-(6), Pa s / m^2, and its slope ``dR_t/dRe``.
@@ -97,9 +104,9 @@ def resistance_gradient(Re: float, mu: float, D_t: float, Re_lam: float,
     if Re <= Re_lam:
         return lam, 0.0
     if Re >= Re_turb:
-        turb = 0.158 * mu * Re**0.75 / (D_t * D_t)
+        turb = 0.158 * mu * _three_quarters(Re) / (D_t * D_t)
         return turb, 0.75 * turb / Re
-    turb = 0.158 * mu * Re_turb**0.75 / (D_t * D_t)
+    turb = 0.158 * mu * _three_quarters(Re_turb) / (D_t * D_t)
     slope = (turb - lam) / (Re_turb - Re_lam)
     return lam + slope * (Re - Re_lam), slope
 
