@@ -687,8 +687,13 @@ def test_wave_slopes_at_the_chamber_end_are_twice_the_chamber_pressure_rate():
            - assembly.chamber_states(y - eps * f, k)[0]) / (2.0 * eps)
     assert dP1 > 1e5  # the line fills the chamber
     for delta in (1e-9, -1e-9):
-        assembly.wave_slopes(0.0, y, f, delta, k, d, hist.t, hist.w, hist.n, w, np.empty(NY),
-                             np.empty(NY), np.empty(NO), np.empty(n), math.nan, math.nan)
+        # the difference both engines take: from (t + dt, y + dt f)
+        yp, wp = np.empty(NY), np.empty(n)
+        dt = assembly.slope_point(0.0, y, f, delta, yp)
+        assert dt == delta and np.array_equal(yp, y + dt * f)
+        assembly.evaluate(dt, yp, k, d, hist.t, hist.w, hist.n, np.empty(NY), out)
+        assembly.emitted_waves(dt, k, hist.t, hist.w, hist.n, out, wp)
+        assembly.difference_slopes(w, wp, dt)
         assert w[n + 2 * k.n_seg - 1] == pytest.approx(2.0 * dP1, rel=1e-5)
         # the junctions' waves read the history alone: steady
         assert w[n + k.n_seg - 1] == 0.0

@@ -172,17 +172,60 @@ def copy_state(y, to):
 
 
 @compiled(borrows=True)
-def send_waves(t, y, delta, k, d, ht, hw, hn, f, yp, dy, out, waves, wp, pv):
-    """Store the waves the tubes send at ``(t, y)`` and their slopes (room made first).
+def sent_waves(t, k, ht, hw, hn, out, waves):
+    """The waves the tubes send at ``t`` into ``waves[:n]`` (``out``: the outputs there).
 
-    Returns the count. The slopes are a difference over ``delta`` (negative: backward) in
-    the present modes (:func:`pneusim.model.assembly.wave_slopes`); ``f``, ``yp``, ``dy``
-    and ``out`` are overwritten.
+    The model is called from compiled functions that borrow their arrays (see
+    :func:`pneusim.engines.esdirk.slope`), not from the integrator's loop, and through
+    compiled functions (as here), not in line: a model function called in line is compiled
+    again into each function that calls it.
     """
-    esdirk.slope(t, y, k, d, ht, hw, hn, f, out, pv)
     assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
-    assembly.wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv[0],
-                         pv[1])
+
+
+@compiled(borrows=True)
+def wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv):
+    """Fill ``waves[n:2n]`` with the slopes of the waves ``waves[:n]`` sent at ``(t, y)``.
+
+    A difference over ``delta`` (negative: backward) along ``f``
+    (:func:`pneusim.model.assembly.slope_point`, :func:`~pneusim.model.assembly.difference_slopes`),
+    its evaluation's nodes started from ``pv`` (left as it is); ``yp``, ``dy``, ``out`` and
+    ``wp`` are overwritten.
+    """
+    dt = assembly.slope_point(t, y, f, delta, yp)
+    esdirk.evaluation(t + dt, yp, k, d, ht, hw, hn, dy, out, pv)
+    sent_waves(t + dt, k, ht, hw, hn, out, wp)
+    assembly.difference_slopes(waves, wp, dt)
+
+
+SEND, KEEP, RESTART = 0, 1, 2
+"""What :func:`history_row` writes: a new row at a point of its own, a new row at an
+accepted step's end, or the slopes after the last row's time."""
+
+
+@compiled(borrows=True)
+def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, pv):
+    """Write the tubes' delay history at ``(t, y)`` (room made first); returns the count.
+
+    - ``SEND``: the waves sent at ``(t, y)`` and their slopes in a new row (the slope ``f``
+      and the outputs ``out`` are evaluated here: a switch's point, or a step's end moved
+      onto its bound);
+    - ``KEEP``: the waves ``waves[:n]`` sent at an accepted step's end (the step's check
+      found them) and their slopes in a new row, ``f`` the slope there;
+    - ``RESTART``: the slopes after ``t`` in the present modes as the last row's (a switch
+      made there, or a span begun), ``f`` and ``out`` those at ``(t, y)``.
+
+    The slopes are a difference over ``delta`` (negative: backward) along ``f``
+    (:func:`wave_slopes`); ``out``, ``yp``, ``dy`` and ``wp`` are overwritten.
+    """
+    if how == SEND:
+        esdirk.slope(t, y, k, d, ht, hw, hn, f, out, pv)
+    if how != KEEP:
+        sent_waves(t, k, ht, hw, hn, out, waves)
+    wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv)
+    if how == RESTART:
+        restart_waves(hw, hn, waves)
+        return hn
     return store_waves(t, ht, hw, hn, waves)
 
 
@@ -275,10 +318,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             # --- (re)start: slope, Jacobian and event values at the present point ---
             esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
             if k.has_tube:  # the waves' slopes from here on, in the present modes
-                assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
-                assembly.wave_slopes(t, y, f0, rules.slope_step(h, t), k, d, ht, hw, hn,
-                                     waves, yp, dy, out, wp, pv[0], pv[1])
-                restart_waves(hw, hn, waves)
+                history_row(RESTART, t, y, f0, rules.slope_step(h, t), k, d, ht, hw, hn, out,
+                            waves, yp, dy, wp, pv)
                 n_fev += 1
             esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
             n_fev += 1 + N_DYN
@@ -382,7 +423,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             # --- the tubes' waves may change only so much in one step (rules) ---
             if k.has_tube:
                 # out holds the outputs at t + h: the waves the tubes would send there.
-                assembly.emitted_waves(t + h, k, ht, hw, hn, out, waves)
+                sent_waves(t + h, k, ht, hw, hn, out, waves)
                 dw = rules.wave_change(waves, hw[hn - 1], nw, k.Ps)
                 if rules.wave_rejects(dw, h, k.tau):
                     n_rej += 1
@@ -433,8 +474,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
-                    hn = send_waves(te, ye, -rules.slope_step(s_best * h, te), k, d, ht, hw,
-                                    hn, fz, yp, dy, out, waves, wp, pv)
+                    hn = history_row(SEND, te, ye, fz, -rules.slope_step(s_best * h, te), k, d,
+                                     ht, hw, hn, out, waves, yp, dy, wp, pv)
                     n_fev += 2
                 same_time = rules.same_time_events(te, t_last_event, same_time)
                 t_last_event = te
@@ -457,13 +498,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
                 if t1 != t + h:  # snapped to the bound: the waves sent there
-                    hn = send_waves(t1, y1, -rules.slope_step(h, t1), k, d, ht, hw, hn, fz, yp,
-                                    dy, out, waves, wp, pv)
+                    hn = history_row(SEND, t1, y1, fz, -rules.slope_step(h, t1), k, d, ht, hw,
+                                     hn, out, waves, yp, dy, wp, pv)
                     n_fev += 2
                 else:  # waves holds the waves sent at t + h, from the check above
-                    assembly.wave_slopes(t1, y1, f1, -rules.slope_step(h, t1), k, d, ht, hw, hn,
-                                         waves, yp, dy, out, wp, pv[0], pv[1])
-                    hn = store_waves(t1, ht, hw, hn, waves)
+                    hn = history_row(KEEP, t1, y1, f1, -rules.slope_step(h, t1), k, d, ht, hw,
+                                     hn, out, waves, yp, dy, wp, pv)
                     n_fev += 1
             h_prev = t1 - t
             t = t1

@@ -145,6 +145,12 @@ def slope(t, y, k, d, ht, hw, hn, f, out, pv):
 
 
 @compiled(borrows=True)
+def evaluation(t, y, k, d, ht, hw, hn, f, out, pv):
+    """:func:`slope`, the tubes' nodes started from ``pv``, which is left as it is."""
+    assembly.evaluate_from(t, y, k, d, ht, hw, hn, f, out, pv[0], pv[1])
+
+
+@compiled(borrows=True)
 def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv):
     """Forward-difference Jacobian of the right-hand side over the feedback states.
 

@@ -152,14 +152,15 @@ class ScipyRun:
 
         The slopes after ``t`` (``ahead``: a restart) or before it (a step's end).
         """
-        f = np.empty(NY)
+        f, yp = np.empty(NY), np.empty(NY)
         h = self.hist
         assembly.evaluate(t, y, self.k, self.d, h.t, h.w, h.n, f, self._out)
         assembly.emitted_waves(t, self.k, h.t, h.w, h.n, self._out, self._ws)  # ws[:n]
         delta = rules.slope_step(self.h_last, t) * (1.0 if ahead else -1.0)
-        assembly.wave_slopes(t, y, f, delta, self.k, self.d, h.t, h.w, h.n, self._ws,
-                             np.empty(NY), self._dy, np.empty(NO), self._wp, math.nan,
-                             math.nan)
+        dt = assembly.slope_point(t, y, f, delta, yp)
+        assembly.evaluate(t + dt, yp, self.k, self.d, h.t, h.w, h.n, self._dy, self._out)
+        assembly.emitted_waves(t + dt, self.k, h.t, h.w, h.n, self._out, self._wp)
+        assembly.difference_slopes(self._ws, self._wp, dt)
         return self._ws
 
     def store_waves(self, t: float, y: np.ndarray) -> None:

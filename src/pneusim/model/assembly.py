@@ -520,26 +520,29 @@ def emitted_waves(t: float, k: Constants, ht: np.ndarray, hw: np.ndarray, hn: in
 
 
 @jitable
-def wave_slopes(t: float, y: np.ndarray, f: np.ndarray, delta: float, k: Constants,
-                d: np.ndarray, ht: np.ndarray, hw: np.ndarray, hn: int, w: np.ndarray,
-                yp: np.ndarray, dy: np.ndarray, out: np.ndarray, wp: np.ndarray,
-                pv1_start: float, pv2_start: float) -> None:
-    """Fill ``w[n:2n]`` with the time derivatives of the waves ``w[:n]`` sent at ``(t, y)``.
+def slope_point(t: float, y: np.ndarray, f: np.ndarray, delta: float,
+                yp: np.ndarray) -> float:
+    """Where the waves' slopes at ``(t, y)`` are differenced from: ``yp = y + dt f``; ``dt``.
 
-    A one-sided difference over ``delta`` (s; negative: backward, the slope before ``t``)
-    along the state's slope ``f``: the waves sent at ``(t + delta, y + delta f)``
-    (:func:`evaluate_from`, its nodes started from ``pv1_start``, ``pv2_start``, and
-    :func:`emitted_waves`) go to ``wp`` (``n`` long); ``yp``, ``dy`` and ``out`` are
-    overwritten. Pa/s. The history the difference reads must reach ``t + delta - tau``. The
-    waves' history interpolates between steps with these slopes
-    (:func:`pneusim.model.tubes.wave_at`).
+    ``dt`` is ``delta`` (s; negative: backward, the slope before ``t``) as the times can
+    represent it. The waves sent at ``(t + dt, yp)`` (:func:`evaluate_from`, then
+    :func:`emitted_waves`) against those at ``(t, y)`` give the slopes
+    (:func:`difference_slopes`); the history that evaluation reads must reach
+    ``t + dt - tau``.
     """
-    tp = t + delta
-    dt = tp - t  # the difference the times can represent
+    dt = (t + delta) - t
     for i in range(NY):
         yp[i] = y[i] + dt * f[i]
-    evaluate_from(tp, yp, k, d, ht, hw, hn, dy, out, pv1_start, pv2_start)
-    emitted_waves(tp, k, ht, hw, hn, out, wp)
+    return dt
+
+
+@jitable
+def difference_slopes(w: np.ndarray, wp: np.ndarray, dt: float) -> None:
+    """Fill ``w[n:2n]`` with the slopes of the waves ``w[:n]``: ``(wp - w[:n]) / dt``, Pa/s.
+
+    ``wp`` holds the ``n`` waves sent at the point of :func:`slope_point`. The delay history
+    interpolates between steps with these slopes (:func:`pneusim.model.tubes.wave_at`).
+    """
     n = wp.size
     for j in range(n):
         w[n + j] = (wp[j] - w[j]) / dt
