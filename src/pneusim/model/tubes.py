@@ -353,9 +353,9 @@ def wave_bracket(ts: np.ndarray, n: int, t: float
 
     Returns ``(lo, hi, h00, h10, h01, h11)``: the interval ``ts[lo]`` to ``ts[hi]`` and the
     cubic Hermite basis at ``t`` in it (:func:`hermite_basis`), from which :func:`wave_in`
-    reads every wave sent at that time. Before the first time the
-    first waves hold (the line at rest). A time past the last stored one is an error: no
-    step may read a future value.
+    reads every wave sent at that time. Before the first time the first waves hold (the
+    line at rest). A time past the last stored one is an error: no step may read a future
+    value.
     """
     if t <= ts[0]:
         return 0, 0, 1.0, 0.0, 0.0, 0.0
@@ -385,7 +385,8 @@ def interval_tangents(ts: np.ndarray, ws: np.ndarray, i: int) -> None:
     For each wave, ``dt`` times its slope after ``ts[i - 1]`` and before ``ts[i]`` (blocks 2
     and 1 of :data:`HISTORY_BLOCKS`), limited so that the interval's cubic is monotone
     (Fritsch and Carlson, 1980): no tangent against the change ``dw`` over the interval,
-    and the two together at most ``3 |dw|`` long. The wave then stays between its values
+    and the two, per ``dw``, within a circle of radius 3 (``alpha^2 + beta^2 <= 9``,
+    scaled back onto it when outside). The wave then stays between its values
     at the interval's ends, so no line end is sent a wave below both (a negative one, say,
     from a slope made steep by a stiff chamber); at an extremum inside an interval the
     cubic is as flat as a linear history. Written once per interval, when its end is stored,
