@@ -697,3 +697,29 @@ def test_wave_slopes_at_the_chamber_end_are_twice_the_chamber_pressure_rate():
         assert w[n + 2 * k.n_seg - 1] == pytest.approx(2.0 * dP1, rel=1e-5)
         # the junctions' waves read the history alone: steady
         assert w[n + k.n_seg - 1] == 0.0
+
+
+def test_the_compiled_history_keeps_both_slopes_where_the_piston_hits_its_stop():
+    # Only a switch's row holds two slopes; where the piston stops dead, the chamber end's
+    # wave turns at once (its slope 2 dP/dt jumps with the volume's rate), and that row's
+    # two slopes differ by a large part of the largest slope in the history.
+    import pneusim
+    from pneusim.engines import integrate
+    from pneusim.engines.compiled import J_HN
+    from pneusim.model.tubes import HISTORY_BLOCKS
+    from pneusim.scenario import Scenario, Step
+
+    task = Scenario("extend", (Step("extend", valve=1.0, duration=0.3),),
+                    pneusim.reference_task(False).initial)
+    run = integrate(pneusim.System(), task, pneusim.SolverOptions(), record=False)
+    hn = int(run.iv[J_HN])
+    n = run.hw.shape[1] // HISTORY_BLOCKS
+    assert hn == run.n_steps + 1  # one row a step after the first: nothing trimmed yet
+    rows, times = run.hw[:hn], run.ht[:hn]
+    jump = np.max(np.abs(rows[:, n:2 * n] - rows[:, 2 * n:3 * n]), axis=1)
+    assert 0 < np.count_nonzero(jump) <= run.n_events + 1  # switches and the start only
+    stop = pneusim.simulate(pneusim.System(), task).timeseries
+    t_stop = stop.t[stop.x >= 0.1 - 1e-9].iloc[0]  # the first row at the stop (L = 0.2 m)
+    i = int(np.argmax(jump))
+    assert jump[i] > 0.3 * np.max(np.abs(rows[:, n:2 * n]))
+    assert t_stop - 1e-3 <= times[i] <= t_stop
