@@ -176,9 +176,7 @@ def sent_waves(t, k, ht, hw, hn, out, waves):
     """The waves the tubes send at ``t`` into ``waves[:n]`` (``out``: the outputs there).
 
     The model is called from compiled functions that borrow their arrays (see
-    :func:`pneusim.engines.esdirk.slope`), not from the integrator's loop, and through
-    compiled functions (as here), not in line: a model function called in line is compiled
-    again into each function that calls it.
+    :func:`pneusim.engines.esdirk.slope`), not from the integrator's loop.
     """
     assembly.emitted_waves(t, k, ht, hw, hn, out, waves)
 

@@ -6,7 +6,7 @@ The scipy engine calls these from Python, the compiled engine from machine code 
 - A stretch of held commands is integrated to its end or to the end of the bridge's
   opening ramp, whichever comes first (:func:`span_bound`): the ramp's corner is a kink in
   the right-hand side. A stretch shorter than :func:`negligible` is skipped.
-- The tubes' delay history holds the waves and their slopes (a forward difference over
+- The tubes' delay history holds the waves and their slopes (a one-sided difference over
   :func:`slope_step`) at the accepted steps, and a step may change the waves the tubes send
   by at most :data:`WAVE_STEP` of the supply pressure
   (:func:`wave_change`, :func:`wave_rejects`); a rejected step is retried shorter

@@ -28,11 +28,12 @@ segment's other end ``tau`` earlier; the wave an end sends is ``w = p + Z_c q``.
   of its end flows). It starts at rest at the pressure of the chamber it feeds.
 - The delay reads the waves sent ``tau`` earlier from a history of the accepted steps:
   the waves and their time derivatives at each step's end, and the cubic Hermite
-  interpolant of them in between (:func:`wave_at`). Its error is fourth order in the step,
-  like that of the integrators' own dense output, so the delay's error falls with the
-  tolerance as the states' does (a linear history's, second order, did not). Its slopes
-  are limited so that it is monotone between two stored times (:func:`wave_in`): no wave
-  arrives outside the values it was sent with.
+  interpolant of them in between (:func:`wave_at`). Where a wave rises or falls over a
+  step its error is fourth order in the step, like that of the integrators' own dense
+  output, so the delay's error falls with the tolerance as the states' does (a linear
+  history's, second order, did not). Its slopes are limited so that it is monotone
+  between two stored times (:func:`interval_tangents`): no wave arrives outside the values
+  it was sent with, and at an extremum inside a step it is as flat as a linear history.
 - Air passing through exchanges heat with the wall as in a quasi-steady heat exchanger
   (:func:`exit_temperature`): a long tube delivers it at the wall temperature, a very short
   one unchanged.
