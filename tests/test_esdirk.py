@@ -120,16 +120,16 @@ def test_the_first_stage_is_predicted_by_the_step_before_carried_on():
     from pneusim.engines import esdirk
 
     @njit
-    def carried_on(s, h, prev, y1, f1, out):
-        esdirk.hermite_on(s, h, prev, y1, f1, out)
+    def carried_on(s, h, prev, y1, out):
+        esdirk.hermite_on(s, h, prev, y1, out)
 
     def cubic(t):
         return 1.0 - 2.0 * t + 0.5 * t**2 + 3.0 * t**3, -2.0 + t + 9.0 * t**2
 
     h = 0.2
     (y0, f0), (y1, f1) = cubic(1.0), cubic(1.0 + h)
-    prev = np.array([[y0], [f0]])
+    prev = np.array([[y0], [f0], [f1]])
     for s in (0.5, 1.0, 1.7, 3.0):
         out = np.empty(1)
-        carried_on(s, h, prev, np.array([y1]), np.array([f1]), out)
+        carried_on(s, h, prev, np.array([y1]), out)
         assert out[0] == pytest.approx(cubic(1.0 + s * h)[0], rel=1e-13)

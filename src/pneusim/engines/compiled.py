@@ -242,8 +242,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
 
     ``carry = (f0, J, LU, piv, C, g_old, pv, prev)`` keeps the integrator's own state (the
     slope, the Jacobian, the Newton matrix's factors, the event values, the tubes' node
-    pressures the next evaluation starts from, and the start and slope of the step before,
-    from which the next step's first stage is predicted) so that a call that stops at its step
+    pressures the next evaluation starts from, and the step before: ``prev[0]`` its start,
+    ``prev[1]`` and ``prev[2]`` its stages' slopes at its start and end, from which the next
+    step's stages are predicted) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
 
@@ -325,6 +326,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             fresh = True
             h_matrix = -1.0
             h_prev = 0.0  # no step before this one to predict from
+            for i in range(NY):
+                prev[2, i] = f0[i]
             events(y, k, d, sig, sign, thr, g_old)
         switched = False
         while not switched:
@@ -348,15 +351,15 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 # a singular matrix is handled as a failed Newton, below
                 ok = esdirk.newton_matrix(J, gh, LU, piv, C)
             # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
-            # B_i = y + h sum_{j<i} a_ij K_j; predictor: for the first, the cubic through the
-            # step before (its start, its end and their slopes) carried on, or Euler where
-            # there is none or this step is more than twice as long; then the quadratic
-            # through y, f0 and the last stage Z_{i-1} ---
+            # B_i = y + h sum_{j<i} a_ij K_j; predictor (esdirk): for the first, the cubic
+            # through the step before (its start, its end and their stage slopes) carried
+            # on, or Euler where there is none or this step is more than twice as long; then
+            # the quadratic through y, its stage slope and the last stage Z_{i-1} ---
             tolerance_weights(y, y, k, rtol, atol, wt)
             for i in range(NY):
                 K[0, i] = f0[i]
             if 0.0 < h <= 2.0 * h_prev:
-                esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, f0, z)
+                esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, z)
             else:
                 for i in range(NY):
                     z[i] = y[i] + c_st[1] * h * f0[i]
@@ -371,8 +374,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                         s_i += A[st, j] * K[j, i]
                     b[i] = y[i] + h * s_i
                     if st > 1:
-                        z[i] = (y[i] + c_st[st] * h * f0[i]
-                                + (z[i] - y[i] - c_st[st - 1] * h * f0[i]) * cq)
+                        z[i] = (y[i] + c_st[st] * h * prev[2, i]
+                                + (z[i] - y[i] - c_st[st - 1] * h * prev[2, i]) * cq)
                 ok, it = esdirk.newton(t + c_st[st] * h, z, b, gh, k, d, ht, hw, hn, LU, piv,
                                        C, wt, fz, out, r, delta, pv)
                 iters += it
@@ -507,7 +510,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             t = t1
             for i in range(NY):  # the step just taken is the one before the next
                 prev[0, i] = y[i]
-                prev[1, i] = f0[i]
+                prev[1, i] = prev[2, i]
+                prev[2, i] = K[n_st - 1, i]  # the last stage's slope, from its own equation
                 y[i] = y1[i]
                 f0[i] = f1[i]
             for e in range(N_EV):
@@ -630,7 +634,7 @@ class CompiledRun:
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
                       np.zeros(N_DYN, dtype=np.int64), np.empty((N_DYN, NY - N_DYN)),
-                      np.empty(N_EV), np.full(2, np.nan), np.zeros((2, NY)))
+                      np.empty(N_EV), np.full(2, np.nan), np.zeros((3, NY)))
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list[Sample] = []

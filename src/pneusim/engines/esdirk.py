@@ -25,9 +25,15 @@ embedded order. The schemes (:data:`SCHEMES`), all L-stable and stiffly accurate
 
 Newton starts the first stage from the cubic Hermite interpolant of the step before carried
 on to the stage (:func:`hermite_on`; Euler's step after a restart, or where the step is more
-than twice the one before), and every later one from the quadratic through ``y``, ``K_0``
-and the stage before; the last slope of the error estimate is the evaluation at the step's
-end (the next step's ``K_0``).
+than twice the one before), and every later one from the quadratic through ``y``, its slope
+and the stage before. The predictors take their slopes from the stages' own equations,
+``K_i = (Z_i - B_i) / (gamma h)``, not from evaluations: where a chamber is stiff (a dead
+volume breathing through an open exhaust near ambient, a time constant of tens of
+microseconds), an evaluated slope multiplies the state's error within tolerance by the
+inverse time constant, and carried over a step of milliseconds it started Newton kilopascals
+from the root, where it failed; the stage slope divides that error by ``gamma h`` instead.
+The last slope of the error estimate is the evaluation at the step's end (the next step's
+``K_0``).
 
 The stage loop and the error norm are written out in the loop of
 :func:`pneusim.engines.compiled.integrate_span`, whose comments name each step: called as
@@ -262,15 +268,16 @@ def hermite(s, h, y0, f0, y1, f1, out):
 
 
 @compiled(borrows=True)
-def hermite_on(s, h, prev, y1, f1, out):
+def hermite_on(s, h, prev, y1, out):
     """The cubic Hermite interpolant of a step carried on to ``t0 + s h`` (``s > 1``).
 
     The step of length ``h`` ran from ``prev[0]`` (slope ``prev[1]``) to ``y1`` (slope
-    ``f1``); the first stage of the next step starts its Newton iteration there.
+    ``prev[2]``); the first stage of the next step starts its Newton iteration there.
     """
     h00, h10, h01, h11 = hermite_basis(s)
     for i in range(y1.size):
-        out[i] = h00 * prev[0, i] + h10 * h * prev[1, i] + h01 * y1[i] + h11 * h * f1[i]
+        out[i] = (h00 * prev[0, i] + h10 * h * prev[1, i] + h01 * y1[i]
+                  + h11 * h * prev[2, i])
 
 
 @compiled(borrows=True)
