@@ -133,3 +133,26 @@ def test_the_first_stage_is_predicted_by_the_step_before_carried_on():
         out = np.empty(1)
         carried_on(s, h, prev, np.array([y1]), out)
         assert out[0] == pytest.approx(cubic(1.0 + s * h)[0], rel=1e-13)
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_newton_does_not_fail_while_an_exhausted_chamber_breathes_near_ambient(name):
+    # After a retraction the cap chamber's dead volume breathes out through the open exhaust
+    # a pascal above ambient: a time constant of about 50 us against steps of milliseconds.
+    # A predictor that carried the evaluated slope over a step started Newton kilopascals
+    # from the root there (two cycles at rtol 1e-4: 341 failures); the stages' own slopes
+    # do not. So half a second more of that dwell adds no failure, and only a few steps.
+    from pneusim.engines import integrate
+    from pneusim.scenario import Initial, Scenario, Step
+
+    system = pneusim.System().with_overrides({"tube.L_t": 0.0})
+    retract = pneusim.reference_task(False).steps[2]
+    runs = []
+    for dwell in (0.5, 1.0):
+        task = Scenario("retract-dwell", [retract, Step("dwell", "dwell", duration=dwell)],
+                        Initial(x="extended", P1="supply", P2="ambient"))
+        runs.append(integrate(system, task, pneusim.SolverOptions(rtol=1e-4, scheme=name),
+                              record=False))
+    short, long = runs
+    assert long.n_newton_failures == short.n_newton_failures
+    assert long.n_steps - short.n_steps < 80, (short.n_steps, long.n_steps)
