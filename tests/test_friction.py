@@ -20,6 +20,7 @@ from pneusim.model.friction import (
     event_values,
     friction_force,
     karnopp_force,
+    restart_mode,
     settle,
     transition,
 )
@@ -298,3 +299,48 @@ def test_seal_friction_slows_the_strokes() -> None:
                               task).summary
     assert sealed["extension_time_s"] > plain["extension_time_s"] * 1.02
     assert sealed["retraction_time_s"] > plain["retraction_time_s"] * 1.02
+
+
+@pytest.mark.parametrize("engine", ["compiled", "scipy"])
+def test_a_spool_centred_by_its_springs_comes_to_rest_in_a_few_switches(engine) -> None:
+    # After a stroke the valve is centred (u = 0): the springs pull the spool back, and it
+    # creeps in the band towards the point where their force falls to its friction F_fs,
+    # where it sticks for good. Judged with its viscous damping, it stuck, broke away at
+    # once (the damping gone with the speed) and stuck again: 168 switches at rtol 1e-6,
+    # 340-470 at 1e-9, each a restart. Judged at rest, as a held body is, it sticks once.
+    import pneusim
+    from pneusim.scenario import Scenario, Step
+
+    system = pneusim.System().with_overrides({"tube.L_t": 0.0})
+    task = pneusim.reference_task(False)
+    hold = Scenario("extend-centre", [task.steps[0], Step("hold", "dwell", valve=0.0,
+                                                           duration=0.5)], task.initial)
+    opt = (pneusim.SolverOptions(rtol=1e-6) if engine == "compiled" else
+           pneusim.SolverOptions(engine="scipy", rtol=1e-6, max_step=1e-3))
+    res = pneusim.simulate(system, hold, opt)
+    assert res.n_events <= 15, res.n_events
+    end = res.timeseries.iloc[-1]
+    v = system.valve
+    assert end["v_s"] == 0.0
+    # held where the springs' pull has fallen to the friction, 2 k_s |x_s| = F_fs
+    assert 2.0 * v.k_s * abs(end["x_s"]) == pytest.approx(v.F_fs, rel=1e-6)
+
+
+def test_a_restart_judges_sticking_at_rest_and_sliding_by_the_bands_acceleration() -> None:
+    damped = F_STICK - 2.0  # the force at the body's speed, its viscous damping included
+    rest = F_STICK + 2.0  # the same at rest
+    # in the band, breaking away forwards: the force at rest still exceeds F_stick
+    assert restart_mode(BAND, 1.0, 0.5 * DV, damped, rest, F_STICK, F_SLIP, DV) == (
+        BAND, 1.0, 0.5 * DV)
+    # ... and no longer does: it sticks, as event 2 would
+    assert restart_mode(BAND, 1.0, 0.5 * DV, rest - 5.0, F_STICK - 1.0, F_STICK, F_SLIP,
+                        DV) == (HELD, 1.0, 0.0)
+    # at the band's edge it slides only if it still accelerates there
+    assert restart_mode(BAND, 1.0, DV, rest, rest, F_STICK, F_SLIP, DV) == (SLIP, 1.0, DV)
+    assert restart_mode(BAND, 1.0, DV, damped, rest, F_STICK, F_SLIP, DV) == (BAND, 1.0, DV)
+    # slowing back into the band, sliding: held where the force at rest is below F_stick,
+    # else breaking away in its direction
+    assert restart_mode(SLIP, 1.0, 0.5 * DV, 30.0, 39.0, F_STICK, F_SLIP, DV) == (
+        HELD, 1.0, 0.0)
+    assert restart_mode(SLIP, 1.0, 0.5 * DV, 30.0, -41.0, F_STICK, F_SLIP, DV) == (
+        BAND, -1.0, 0.5 * DV)

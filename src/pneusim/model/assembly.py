@@ -559,18 +559,22 @@ def initial_waves(k: Constants, P1: float, P2: float) -> np.ndarray:
 
 @jitable
 def body_events(y: np.ndarray, k: Constants, d: np.ndarray, g: np.ndarray) -> None:
-    """Event functions of the piston (``g[0:5]``) and the spool (``g[5:10]``)."""
+    """Event functions of the piston (``g[0:5]``) and the spool (``g[5:10]``).
+
+    Sticking and breaking away are judged on the forces at rest (their viscous damping left
+    out, :func:`friction.event_values_into`), as :func:`settle_modes` judges them.
+    """
     mode = int(d[D_PMODE])
     held = mode == friction.HELD or mode == friction.LOCKED
     v = 0.0 if held else y[I_V]
-    F_net, F_s, _ = piston_forces(y, v, k)
-    friction.event_values_into(g[0:friction.N_EVENTS], mode, d[D_PS], y[I_X], v, F_net,
+    F_rest, F_s, _ = piston_forces(y, 0.0, k)
+    friction.event_values_into(g[0:friction.N_EVENTS], mode, d[D_PS], y[I_X], v, F_rest,
                                -0.5 * k.L, 0.5 * k.L, F_s, k.dV)
     smode = int(d[D_SMODE])
     vs = 0.0 if smode == friction.HELD else y[I_VS]
-    F_s = control_valve.spool_force(y[I_XS], vs, d[D_U], k.k_s, k.c_s, k.K_f)
+    F_rest = control_valve.spool_force(y[I_XS], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
     friction.event_values_into(g[friction.N_EVENTS:2 * friction.N_EVENTS], smode, d[D_SS],
-                               y[I_XS], vs, F_s, -k.x_s_max, k.x_s_max, k.F_fs, k.dV_s)
+                               y[I_XS], vs, F_rest, -k.x_s_max, k.x_s_max, k.F_fs, k.dV_s)
 
 
 @jitable
@@ -626,7 +630,9 @@ def settle_modes(y: np.ndarray, d: np.ndarray, k: Constants) -> None:
     mode = int(d[D_PMODE])
     if mode == friction.BAND or mode == friction.SLIP:
         F, F_s, F_c = piston_forces(y, y[I_V], k)
-        mode, s, y[I_V] = friction.restart_mode(mode, d[D_PS], y[I_V], F, F_s, F_c, k.dV)
+        F_rest = piston_forces(y, 0.0, k)[0]
+        mode, s, y[I_V] = friction.restart_mode(mode, d[D_PS], y[I_V], F, F_rest, F_s, F_c,
+                                                k.dV)
         d[D_PMODE] = mode
         d[D_PS] = s
     if int(d[D_PMODE]) == friction.HELD:
@@ -638,8 +644,9 @@ def settle_modes(y: np.ndarray, d: np.ndarray, k: Constants) -> None:
     smode = int(d[D_SMODE])
     if smode == friction.BAND or smode == friction.SLIP:
         F = control_valve.spool_force(y[I_XS], y[I_VS], d[D_U], k.k_s, k.c_s, k.K_f)
-        smode, s, y[I_VS] = friction.restart_mode(smode, d[D_SS], y[I_VS], F, k.F_fs, k.F_fs,
-                                                  k.dV_s)
+        F_rest = control_valve.spool_force(y[I_XS], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
+        smode, s, y[I_VS] = friction.restart_mode(smode, d[D_SS], y[I_VS], F, F_rest, k.F_fs,
+                                                  k.F_fs, k.dV_s)
         d[D_SMODE] = smode
         d[D_SS] = s
     if int(d[D_SMODE]) == friction.HELD:
@@ -666,11 +673,12 @@ def apply_body_event(ie: int, y: np.ndarray, d: np.ndarray, k: Constants) -> Non
     lim = k.x_s_max if spool else 0.5 * k.L
     dV = k.dV_s if spool else k.dV
     mode = int(d[im])
+    # the forces at rest: a body that sticks loses its viscous damping with its speed
     if spool:
-        F = control_valve.spool_force(y[ix], y[iv], d[D_U], k.k_s, k.c_s, k.K_f)
+        F = control_valve.spool_force(y[ix], 0.0, d[D_U], k.k_s, k.c_s, k.K_f)
         F_stick = k.F_fs
     else:
-        F, F_stick, _ = piston_forces(y, y[iv], k)
+        F, F_stick, _ = piston_forces(y, 0.0, k)
     new_mode, s, stop = friction.transition(mode, d[isg], ev, y[iv], F, F_stick)
     if not spool and (ev == 3 or ev == 4) and mode != friction.HELD:
         d[D_IMPACT_EXT if ev == 3 else D_IMPACT_RET] = abs(y[iv])

@@ -120,6 +120,12 @@ def event_values_into(g: np.ndarray, mode: int, s: float, x: float, v: float, F_
     A switch is an up-crossing of one. Index: 0 and 1 break away (``HELD``: forwards,
     backwards) or reach the band edge (``BAND``: ``+dV``, ``-dV``; ``SLIP``: index 0,
     ``|v|`` falls to ``dV``); 2 sticks in the band; 3 and 4 reach the upper and lower stop.
+
+    ``F_net`` is every other force on the body at rest: its viscous damping left out, which
+    a body that sticks loses with its speed. Judged with the damping, a body creeping in the
+    band towards the point where the force at rest equals ``F_stick`` stuck, broke away at
+    once (the damping gone, the force exceeded ``F_stick``) and stuck again, without end: a
+    spool centred by its springs after a stroke switched 350 times in half a second.
     """
     for k in range(N_EVENTS):
         g[k] = INACTIVE
@@ -160,6 +166,7 @@ def transition(mode: int, s: float, event: int, v: float, F_net: float,
     """New ``(mode, s, stop_velocity)`` after ``event`` fires in ``mode``.
 
     ``stop_velocity`` is True where the velocity must be set to zero (sticking, a stop).
+    ``F_net`` is the force at rest, as in :func:`event_values_into`.
     """
     if mode == HELD:
         return BAND, (1.0 if event == 0 else -1.0), False
@@ -202,34 +209,41 @@ def initial_mode(x: float, v: float, F_net: float, x_lo: float, x_hi: float, F_s
 
 
 @jitable
-def restart_mode(mode: int, s: float, v: float, F_net: float, F_stick: float, F_slip: float,
-                 dV: float) -> tuple[int, float, float]:
+def restart_mode(mode: int, s: float, v: float, F_net: float, F_rest: float, F_stick: float,
+                 F_slip: float, dV: float) -> tuple[int, float, float]:
     """The mode of a moving body made consistent with new forces at a restart: ``(mode, s, v)``.
 
     A command that changes at a restart (a controller's sample, a new step) changes
     ``F_net`` at once, so a switch whose event function was below zero just before can be
     past zero just after, with no crossing to detect. This applies it directly:
 
-    - ``BAND`` with ``s F_net < F_stick``: the force no longer breaks it away; it sticks
+    ``F_net`` is every other force on the body at its speed ``v``, ``F_rest`` the same at
+    rest (no viscous damping), which decides sticking as the event functions do
+    (:func:`event_values_into`):
+
+    - ``BAND`` with ``s F_rest < F_stick``: the force no longer breaks it away; it sticks
       (``v := 0``, as event 2 would);
-    - ``BAND`` with ``s v >= dV`` (at or past the band edge it accelerates towards): it
-      slides (event 0 or 1);
+    - ``BAND`` with ``s v >= dV`` (at or past the band edge it accelerates towards) and
+      still accelerating there (``s F_net > F_stick``): it slides (event 0 or 1). One that
+      slows at the edge stays in the band: a body that left ``SLIP`` at ``|v| = dV`` into
+      the band because the force at rest exceeds ``F_stick``, while its damping slows it;
+      made to slide again, it slowed on below ``dV`` with no crossing left to catch it;
     - ``SLIP`` with ``|v| < dV``, or at ``|v| = dV`` and slowing (``(F_net - F_slip sign v)
       sign v < 0``): event 0's switch, to ``HELD`` (``v := 0``) or back into the band.
 
     Any other mode is returned unchanged.
     """
     if mode == BAND:
-        if s * F_net < F_stick:
+        if s * F_rest < F_stick:
             return HELD, s, 0.0
-        if s * v >= dV:
+        if s * v >= dV and s * F_net > F_stick:
             return SLIP, s, v
     elif mode == SLIP:
         sv = 1.0 if v >= 0.0 else -1.0
         if abs(v) < dV or (abs(v) == dV and (F_net - F_slip * sv) * sv < 0.0):
-            if abs(F_net) <= F_stick:
+            if abs(F_rest) <= F_stick:
                 return HELD, s, 0.0
-            return BAND, (1.0 if F_net > 0.0 else -1.0), v
+            return BAND, (1.0 if F_rest > 0.0 else -1.0), v
     return mode, s, v
 
 
