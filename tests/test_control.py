@@ -77,6 +77,22 @@ def test_a_1kHz_controller_sees_the_plant_only_at_its_samples_and_its_commands_h
     assert ts.u.nunique() > 50 and set(ts.bridge.unique()) == {0.0, 1.0}  # not vacuous
 
 
+def test_a_controllers_samples_keep_the_jacobian_where_the_modes_stay():
+    # Each sample restarts the integrator with a new valve command, which enters the
+    # spool's force as a constant: the Jacobian holds, and a new one is made only where a
+    # switch changed the modes (or Newton asks). A new one at every sample was 9
+    # evaluations of the model each, half of a controlled run's.
+    from pneusim.engines import integrate
+
+    move = controlled(PID(MinimumJerk(-0.1, 0.05, 0.3)), 0.5)
+    run = integrate(REF, move, pneusim.SolverOptions(rtol=1e-6))
+    tight = integrate(REF, move, pneusim.SolverOptions(rtol=1e-9), record=False)
+    assert len(run.samples) == 500
+    assert run.n_jev < 100, run.n_jev
+    assert lay.position(run.y) == pytest.approx(lay.position(tight.y), abs=1e-6)
+    assert lay.supply_air(run.y) == pytest.approx(lay.supply_air(tight.y), rel=1e-4)
+
+
 def test_a_controller_that_raises_stops_the_run_with_its_error():
     class Broken(Controller):
         def update(self, m):

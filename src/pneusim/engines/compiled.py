@@ -33,6 +33,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..model import assembly, friction
 from ..model.layout import (
+    JACOBIAN_MODES,
     N_DYN,
     N_REC,
     NO,
@@ -64,8 +65,11 @@ N_EV = 2 * friction.N_EVENTS + 1
 OK = STATE_OK
 
 # Slots of the float and integer run-state vectors kept between calls of integrate_span.
-S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV = range(8)
-N_S = 8
+S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV, S_JMODES = range(9)
+N_JMODES = len(JACOBIAN_MODES)
+"""Slots from ``S_JMODES`` on: the discrete state the Jacobian was last made in
+(:data:`~pneusim.model.layout.JACOBIAN_MODES`)."""
+N_S = S_JMODES + N_JMODES
 (J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
  J_RESUME, J_NNEWT) = range(12)
 N_J = 12
@@ -169,6 +173,22 @@ def copy_state(y, to):
     """
     for i in range(NY):
         to[i] = y[i]
+
+
+@compiled(borrows=True)
+def jacobian_modes_hold(sv, d):
+    """Whether the discrete state is the one the Jacobian was made in (``sv[S_JMODES:]``)."""
+    for i in range(N_JMODES):
+        if sv[S_JMODES + i] != d[JACOBIAN_MODES[i]]:
+            return False
+    return True
+
+
+@compiled(borrows=True)
+def keep_jacobian_modes(sv, d):
+    """Note in ``sv[S_JMODES:]`` the discrete state a Jacobian is being made in."""
+    for i in range(N_JMODES):
+        sv[S_JMODES + i] = d[JACOBIAN_MODES[i]]
 
 
 @compiled(borrows=True)
@@ -320,11 +340,17 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                 history_row(RESTART, t, y, f0, rules.slope_step(h, t), k, d, ht, hw, hn, out,
                             waves, yp, dy, wp, pv)
                 n_fev += 1
-            esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
-            n_fev += 1 + N_DYN
-            n_jev += 1
-            fresh = True
-            h_matrix = -1.0
+            n_fev += 1
+            # a new Jacobian where the modes changed (a switch, a body breaking away at a new
+            # command); at a controller's sample or a new step that only set the valve, the
+            # last one holds (Newton asks for a new one if it fails)
+            if not jacobian_modes_hold(sv, d):
+                esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
+                keep_jacobian_modes(sv, d)
+                n_fev += N_DYN
+                n_jev += 1
+                fresh = True
+                h_matrix = -1.0
             h_prev = 0.0  # no step before this one to predict from
             for i in range(NY):
                 prev[2, i] = f0[i]
@@ -627,6 +653,7 @@ class CompiledRun:
         self.sv[S_H] = setup.first_step
         self.sv[S_TLAST] = -1.0
         self.sv[S_TAU_KEEP] = (k.tau + setup.max_step) * 1.5
+        self.sv[S_JMODES:] = np.nan  # no Jacobian yet
         self.iv = np.zeros(N_J, dtype=np.int64)
         self.iv[J_HN] = 1
         self.iv[J_NOUT] = 1
