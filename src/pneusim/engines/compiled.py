@@ -74,6 +74,8 @@ N_S = S_JMODES + N_JMODES
  J_RESUME, J_NNEWT) = range(12)
 N_J = 12
 PAUSED = -1
+NO_COMMAND = (False, 0.0, 0)
+"""The ``command`` of a call of :func:`integrate_span` that sets none."""
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
 
 
@@ -249,7 +251,7 @@ def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, p
 
 @compiled(entry=True, nogil=True)
 def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows,
-                   record_here, rec, carry, pause_at, y_fail):
+                   record_here, rec, carry, pause_at, y_fail, command):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
 
     The condition ``cond = (signal, sign, threshold, level)`` is ``sign (s - threshold) >=
@@ -267,6 +269,10 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     step's stages are predicted) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
+
+    ``command = (apply, u, bridge)``: with ``apply``, set the commands first
+    (:func:`pneusim.model.assembly.set_commands`), in the same call: a controller's sample is
+    one call, not two (each call unboxes the model's constants, some microseconds).
 
     ``record_here``: record the present point (when rows are kept and it is not recorded
     already) and return, integrating nothing. The one entry point does both, so that the
@@ -318,6 +324,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
             rec = room_for_rows(rec, nrec, 1)
             iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
         return OK, False, ht, hw, rec
+    if command[0]:
+        assembly.set_commands(t, y, d, k, command[1], command[2])
     status = OK
     hit = False
     resume = iv[J_RESUME] == 1
@@ -702,13 +710,17 @@ class CompiledRun:
             _, _, self.ht, self.hw, self.rec = self._call(
                 integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
                 (-1, 0.0, 0.0, False), self.t, self.step_index, self.tol, self.scheme, True,
-                True, self.rec, self.carry, 0, self.y_fail)
+                True, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
-                level: bool = False) -> bool:
-        """Integrate to ``t_end`` or the condition; whether the condition ended it."""
+                level: bool = False, command: tuple[float, int] | None = None) -> bool:
+        """Integrate to ``t_end`` or the condition; whether the condition ended it.
+
+        ``command = (u, bridge)`` is set first, as :meth:`command` sets it, in the same call.
+        """
         sig, sign, thr = (-1, 0.0, 0.0) if cond is None else cond
         condition = (int(sig), float(sign), float(thr), bool(level))
+        first = NO_COMMAND if command is None else (True, float(command[0]), int(command[1]))
         while True:
             mark = (self.t, int(self.iv[J_NSTEPS]), int(self.iv[J_NREJ]),
                     int(self.iv[J_NEVENTS]))
@@ -716,7 +728,9 @@ class CompiledRun:
                 status, hit, self.ht, self.hw, self.rec = self._call(
                     integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
-                    self.record, False, self.rec, self.carry, mark[1] + CHUNK, self.y_fail)
+                    self.record, False, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
+                    first)
+                first = NO_COMMAND  # a paused call goes on with the commands it set
             except (RuntimeError, ArithmeticError, ValueError) as exc:
                 # raised inside the compiled code (a division by zero): the time and state
                 # are those of the last accepted step

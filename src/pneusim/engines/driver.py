@@ -88,11 +88,12 @@ class EngineRun(Protocol):
         ...
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
-                level: bool = False) -> bool:
+                level: bool = False, command: tuple[float, int] | None = None) -> bool:
         """Integrate to ``t_end`` or the condition; whether the condition ended it.
 
         ``level``: the condition holds whenever its value is >= 0 (``>=``, ``<=``), not
-        only when it crosses zero.
+        only when it crosses zero. ``command = (u, bridge)`` is set first, as
+        :meth:`command` sets it (a controller's sample: one call of the engine, not two).
         """
         ...
 
@@ -150,12 +151,12 @@ def _run_controller(run: EngineRun, step: Step, index: int, cycle: int, t_end: f
             exc.add_note(f"raised by the {what} at t = {run.t:.6g} s")
             raise
         u, bridge = read_command(out, run.t, what)
-        run.command(u, bridge)
-        if run.record:
+        n += 1
+        hit = run.advance(min(t0 + n * ts, t_end), cond, level, (u, bridge))
+        if run.record:  # the commands applied, which the span left as they were
             run.samples.append(Sample(m.t, index, cycle, m.x, m.v, m.P1, m.P2,
                                       *assembly.commands(run.d)))
-        n += 1
-        if run.advance(min(t0 + n * ts, t_end), cond, level):
+        if hit:
             return True
 
 

@@ -375,8 +375,13 @@ class ScipyRun:
         assembly.set_commands(self.t, self.y, self.d, self.k, u, bridge)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
-                level: bool = False) -> bool:
-        """Integrate to ``t_end`` or the condition; whether the condition ended it."""
+                level: bool = False, command: tuple[float, int] | None = None) -> bool:
+        """Integrate to ``t_end`` or the condition; whether the condition ended it.
+
+        ``command = (u, bridge)`` is set first (:meth:`command`).
+        """
+        if command is not None:
+            self.command(*command)
         self.cond = cond
         self.level = level
         try:
