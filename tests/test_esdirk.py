@@ -157,3 +157,20 @@ def test_newton_does_not_fail_while_an_exhausted_chamber_breathes_near_ambient(n
     short, long = runs
     assert long.n_newton_failures - short.n_newton_failures <= 2
     assert long.n_steps - short.n_steps < 80, (short.n_steps, long.n_steps)
+
+
+def test_the_recorded_pressure_of_a_breathing_chamber_is_as_close_as_asked():
+    # Two tubeless cycles at rtol 1e-4: in the second retracted dwell the cap chamber
+    # breathes a pascal above ambient. Newton failing over and over there (the predictor of
+    # evaluated slopes) left the recorded P1 157 Pa off a tight run, sixteen times rtol of
+    # the pressure; it is within a pascal now.
+    system = pneusim.System().with_overrides({"tube.L_t": 0.0})
+    task = pneusim.reference_task(False)
+    two = pneusim.Scenario("two-cycles", task.steps, task.initial, cycles=2)
+    loose = pneusim.simulate(system, two, pneusim.SolverOptions(rtol=1e-4)).timeseries
+    tight = pneusim.simulate(system, two, pneusim.SolverOptions(rtol=1e-10)).timeseries
+    t = loose.t.to_numpy()
+    dwell = (t > 2.0) & (t < 2.4)  # smooth there: the tight run's rows interpolate it
+    off = np.abs(loose.P1.to_numpy()[dwell]
+                 - np.interp(t[dwell], tight.t.to_numpy(), tight.P1.to_numpy()))
+    assert dwell.sum() > 300 and off.max() < 1e-4 * system.ambient.Pa, off.max()
