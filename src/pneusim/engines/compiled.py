@@ -65,7 +65,12 @@ N_EV = 2 * friction.N_EVENTS + 1
 OK = STATE_OK
 
 # Slots of the float and integer run-state vectors kept between calls of integrate_span.
-S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV, S_JMODES = range(9)
+S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV, S_MEASURE = range(9)
+N_MEASURE = 4
+"""Slots from ``S_MEASURE`` on: what a controller's sensors read in the present state,
+``(x, v, P1, P2)`` (:func:`pneusim.model.assembly.measure`), kept by every call that
+changes the state, so a sample reads them without the model's Python."""
+S_JMODES = S_MEASURE + N_MEASURE
 N_JMODES = len(JACOBIAN_MODES)
 """Slots from ``S_JMODES`` on: the discrete state the Jacobian was last made in
 (:data:`~pneusim.model.layout.JACOBIAN_MODES`)."""
@@ -175,6 +180,16 @@ def copy_state(y, to):
     """
     for i in range(NY):
         to[i] = y[i]
+
+
+@compiled(borrows=True)
+def keep_measurement(y, d, k, sv):
+    """Note in ``sv[S_MEASURE:]`` what the sensors read in state ``(y, d)``."""
+    x, v, P1, P2 = assembly.measure(y, d, k)
+    sv[S_MEASURE] = x
+    sv[S_MEASURE + 1] = v
+    sv[S_MEASURE + 2] = P1
+    sv[S_MEASURE + 3] = P2
 
 
 @compiled(borrows=True)
@@ -576,13 +591,15 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     iv[J_NJEV] = n_jev
     iv[J_NREJ] = n_rej
     iv[J_SAME] = same_time
+    keep_measurement(y, d, k, sv)
     return status, hit, ht, hw, rec
 
 
 @compiled(entry=True)
-def set_commands(t, y, d, k, u, bridge):
-    """Compiled :func:`pneusim.model.assembly.set_commands`."""
+def set_commands(t, y, d, k, u, bridge, sv):
+    """Compiled :func:`pneusim.model.assembly.set_commands`; the sensors' reading kept."""
     assembly.set_commands(t, y, d, k, u, bridge)
+    keep_measurement(y, d, k, sv)
 
 
 ROWS_AT_START = (1024, 16384)
@@ -662,6 +679,7 @@ class CompiledRun:
         self.sv[S_TLAST] = -1.0
         self.sv[S_TAU_KEEP] = (k.tau + setup.max_step) * 1.5
         self.sv[S_JMODES:] = np.nan  # no Jacobian yet
+        self.sv[S_MEASURE:S_MEASURE + N_MEASURE] = assembly.measure(self.y, self.d, k)
         self.iv = np.zeros(N_J, dtype=np.int64)
         self.iv[J_HN] = 1
         self.iv[J_NOUT] = 1
@@ -700,9 +718,14 @@ class CompiledRun:
         self._entries[id(dispatcher)] = entry_point(dispatcher)
         return out
 
+    def measurement(self) -> tuple[float, float, float, float]:
+        """What a controller's sensors read now, ``(x, v, P1, P2)``, as the engine kept it."""
+        sv, i = self.sv, S_MEASURE
+        return float(sv[i]), float(sv[i + 1]), float(sv[i + 2]), float(sv[i + 3])
+
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
-        self._call(set_commands, self.sv[S_T], self.y, self.d, self.k, u, bridge)
+        self._call(set_commands, self.sv[S_T], self.y, self.d, self.k, u, bridge, self.sv)
 
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""

@@ -83,6 +83,10 @@ class EngineRun(Protocol):
         """The present time, s."""
         ...
 
+    def measurement(self) -> tuple[float, float, float, float]:
+        """What a controller's sensors read now (:func:`pneusim.model.assembly.measure`)."""
+        ...
+
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
         ...
@@ -126,7 +130,7 @@ def condition_holds(cond: CompiledCondition, y: np.ndarray, d: np.ndarray,
 
 def measure(run: EngineRun, t_step: float) -> Measurement:
     """What a controller reads in the run's present state."""
-    x, v, P1, P2 = assembly.measure(run.y, run.d, run.k)
+    x, v, P1, P2 = run.measurement()
     return Measurement(float(run.t), float(t_step), x, v, P1, P2)
 
 

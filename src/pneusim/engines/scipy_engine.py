@@ -370,6 +370,10 @@ class ScipyRun:
         return best_t, best_i
 
     # --- the interface the scenario driver uses (see :class:`driver.EngineRun`) ---------
+    def measurement(self) -> tuple[float, float, float, float]:
+        """What a controller's sensors read now, ``(x, v, P1, P2)``."""
+        return assembly.measure(self.y, self.d, self.k)
+
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
         assembly.set_commands(self.t, self.y, self.d, self.k, u, bridge)

@@ -185,10 +185,12 @@ def starting_state(k: Constants, init: dict[str, float],
     return y, d
 
 
+@jitable
 def measure(y: np.ndarray, d: np.ndarray, k: Constants) -> tuple[float, float, float, float]:
     """What a controller's sensors read: ``(x, v, P1, P2)`` (a held piston reads ``v = 0``)."""
     P1, _, P2, _, _, _ = chamber_states(y, k)
-    held = int(d[D_PMODE]) in (friction.HELD, friction.LOCKED)
+    mode = int(d[D_PMODE])
+    held = mode == friction.HELD or mode == friction.LOCKED
     return float(y[I_X]), 0.0 if held else float(y[I_V]), float(P1), float(P2)
 
 
