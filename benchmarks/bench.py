@@ -10,7 +10,11 @@ Prints, in one run and side by side:
    reference 1 m tubes and without tubes, and what bounds it: the cost of one evaluation of
    the right-hand side and the fewest steps the tubes' delay allows;
 3. batches of variants of the reference task (random load mass and supply pressure): wall
-   time, runs per second, peak memory, and the speed-up from one to two worker threads.
+   time, runs per second, peak memory, and the speed-up from one to two worker threads;
+4. a sampled controller: a PID position move at 1 kHz (a minimum-jerk trajectory from -100
+   to +50 mm in 0.4 s, then a step back to -50 mm; 2 s, 2,000 samples) on the compiled
+   engine and on the scipy path, without tubes and with the reference tubes: wall time,
+   evaluations, the time a sample costs, and the final position and supply air of each.
 
     python benchmarks/bench.py            # full: 1,000 and 10,000 variants (a few minutes)
     python benchmarks/bench.py --quick    # small sizes, to check that it runs
@@ -198,8 +202,45 @@ def batches(sizes: list[int], rtol: float) -> None:
               f"{first.wall_s.iloc[0] / first.wall_s.iloc[1]:.2f}")
 
 
+def controlled(quick: bool) -> None:
+    """Section 4: a PID position move, each sample a restart of the integrator."""
+    from pneusim.controllers import PID, MinimumJerk
+    from pneusim.scenario import Scenario, Step
+
+    duration = 0.2 if quick else 1.0
+    print("\n4. A sampled controller: PID at 1 kHz, a minimum-jerk move from -100 to +50 mm "
+          f"in 0.4 s, then back to -50 mm ({2 * duration:g} s simulated)")
+
+    def task() -> Scenario:
+        return Scenario("pid-move", [
+            Step("move", "extend", controller=PID(MinimumJerk(-0.1, 0.05, 0.4)),
+                 duration=duration),
+            Step("back", "retract", controller=PID(-0.05), duration=duration)],
+            pneusim.reference_task(False).initial)
+
+    rows = []
+    for tube in (0.0, 1.0):
+        system = pneusim.System().with_overrides({"tube.L_t": tube})
+        for rtol in (1e-4, 1e-6):
+            runs = [("compiled simulate()", pneusim.SolverOptions(rtol=rtol), 5)]
+            if rtol == 1e-6:
+                runs.append(("scipy Radau", pneusim.SolverOptions(engine="scipy", rtol=rtol),
+                             1))
+            for name, opt, repeat in runs:
+                dt, res = best_time(lambda s=system, o=opt: pneusim.simulate(s, task(), o),
+                                    repeat)
+                n = len(res.samples)
+                rows.append((tube, f"{rtol:g}", name, round(dt * 1e3, 2), res.n_steps,
+                             res.n_fev, n, round(dt / n * 1e6, 1),
+                             round(res.timeseries.x.iloc[-1] * 1e3, 3),
+                             round(res.summary["supply_air_kg"] * 1e6, 2)))
+    print(pd.DataFrame(rows, columns=["tube_m", "rtol", "run", "time_ms", "steps", "evals",
+                                      "samples", "us/sample", "x_end_mm", "supply_air_mg"])
+          .to_string(index=False))
+
+
 def main() -> None:
-    """Run the three sections."""
+    """Run the four sections."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, to check it runs")
     ap.add_argument("--rtol", type=float, default=1e-6, help="tolerance of the comparison")
@@ -210,6 +251,7 @@ def main() -> None:
     engines(args.rtol, args.quick)
     real_time_factor(args.quick)
     batches([20, 50] if args.quick else [1000, 10000], args.batch_rtol)
+    controlled(args.quick)
 
 
 if __name__ == "__main__":
