@@ -79,9 +79,9 @@ N_S = S_JMODES + N_JMODES
  J_RESUME, J_NNEWT) = range(12)
 N_J = 12
 PAUSED = -1
+"""Status of a call that stopped at its step budget, to be called again (not a failure)."""
 NO_COMMAND = (False, 0.0, 0)
 """The ``command`` of a call of :func:`integrate_span` that sets none."""
-"""Status of a call that stopped at its step budget, to be called again (not a failure)."""
 
 
 class Tolerances(NamedTuple):
@@ -287,7 +287,8 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
 
     ``command = (apply, u, bridge)``: with ``apply``, set the commands first
     (:func:`pneusim.model.assembly.set_commands`), in the same call: a controller's sample is
-    one call, not two (each call unboxes the model's constants, some microseconds).
+    one call, not two (a call costs some microseconds: its arguments unboxed, its scratch
+    arrays made).
 
     ``record_here``: record the present point (when rows are kept and it is not recorded
     already) and return, integrating nothing. The one entry point does both, so that the
