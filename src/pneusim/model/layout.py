@@ -87,9 +87,10 @@ ND = len(DISCRETE)
  D_IMPACT_RET, D_EKIN) = range(ND)
 JACOBIAN_MODES = (D_PMODE, D_PS, D_SMODE, D_SS, D_BCMD)
 """The entries of the discrete state a Jacobian of the right-hand side belongs to: the
-bodies' friction modes and sides (which rows move) and the bridge command (whether its flow
-couples the chambers). The valve command ``D_U`` is not among them: it enters the spool's
-force as a constant, so a new command leaves the Jacobian as it was."""
+bodies' friction modes (which rows move; their breakaway sides, which change only with
+them, ride along) and the bridge command (whether its flow couples the chambers). The
+valve command ``D_U`` is not among them: it enters the spool's force as a constant, so a
+new command leaves the Jacobian as it was."""
 
 OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("p_v1", "Pa", "pressure at the valve end of tube 1"),
