@@ -254,7 +254,10 @@ def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes
     assert d.x.min() >= -0.1 and d.x.max() <= 0.1
     assert d.V1.min() >= 5e-6 and d.V2.min() >= 5e-6
     s = r.summary
-    assert s["extension_time_s"] == pytest.approx(s["extension_time_s"])
+    # the stroke ends where the piston first reaches 0.5 mm short of the stop (the task's
+    # condition), between the output rows on either side of it
+    t_reached = d.t[d.x >= 0.1 - 0.0005].iloc[0]
+    assert t_reached - 1e-3 <= s["extension_time_s"] <= t_reached + 1e-12
     assert 0.05 < s["extension_time_s"] < 0.5
     assert s["cycle_time_s"] == pytest.approx(
         s["extension_time_s"] + s["retraction_time_s"] + 1.0, rel=1e-9)
