@@ -67,6 +67,7 @@ def test_a_cushioned_piston_hits_its_stops_slower(tube: float, engine: str) -> N
     assert soft["per_cycle"][0]["P2_max_pa"] > free["per_cycle"][0]["P2_max_pa"]
 
 
+@pytest.mark.slow  # scipy at rtol 1e-8 with the tubes' history held to it: 50 s
 def test_both_engines_agree_on_a_cushioned_arrival_at_a_tight_tolerance() -> None:
     # The arrival speed is a small remainder of a large deceleration (1.8 -> 0.1 m/s): its
     # error is some twenty times the stroke time's, so the engines meet at a tight rtol.
@@ -79,8 +80,9 @@ def test_both_engines_agree_on_a_cushioned_arrival_at_a_tight_tolerance() -> Non
         assert b[key] == pytest.approx(a[key], rel=1e-2), key
 
 
-@pytest.mark.parametrize("model, engine", [("thermal", "compiled"), ("isothermal", "compiled"),
-                                           ("polytropic", "compiled"), ("thermal", "scipy")])
+@pytest.mark.parametrize("model, engine", [
+    ("thermal", "compiled"), ("isothermal", "compiled"), ("polytropic", "compiled"),
+    pytest.param("thermal", "scipy", marks=pytest.mark.slow)])  # scipy: 20 s
 def test_cushioning_works_in_every_chamber_model(model: str, engine: str) -> None:
     system = pneusim.System().with_overrides({"chamber.model": model})
     # (with bridging the polytropic model's cushion, too stiff for the faster arrival, throws

@@ -84,8 +84,12 @@ def test_a_long_dwell_keeps_the_delay_history_bounded():
 @pytest.mark.parametrize("engine", ["scipy", "compiled"])
 def test_the_same_input_gives_identical_results(engine):
     opt = pneusim.SolverOptions(engine=engine)
-    a = pneusim.simulate(scenario=pneusim.reference_task(True), options=opt)
-    b = pneusim.simulate(scenario=pneusim.reference_task(True), options=opt)
+    task = pneusim.reference_task(True)
+    if engine == "scipy":  # its bridging phase and extension: a quarter of the time of the
+        # whole task
+        task = pneusim.Scenario("bridge-and-extend", task.steps[:2], task.initial)
+    a = pneusim.simulate(scenario=task, options=opt)
+    b = pneusim.simulate(scenario=task, options=opt)
     pd.testing.assert_frame_equal(a.timeseries, b.timeseries, check_exact=True)
     assert a.summary == b.summary
 
@@ -180,12 +184,14 @@ def test_with_tubes_the_results_converge_as_the_tolerance_tightens():
 
 def test_scipy_lsoda_takes_the_longer_steps_the_tubes_allow_again():
     # LSODA keeps the step limit it was made with; after a transient the run makes it again
-    # once the waves allow twice as long a step (16,807 steps before, 2,840 since)
+    # once the waves allow twice as long a step (16,807 steps before, 2,840 since; 6,558
+    # since the history's misfit is held to the tolerance, which needs shorter steps where
+    # fronts ring in the tubes)
     task = pneusim.reference_task(False)
     lsoda = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(engine="scipy",
                                                                           method="LSODA"))
     ref = pneusim.simulate(scenario=task)
-    assert lsoda.n_steps < 5000
+    assert lsoda.n_steps < 10_000
     for key in KEYS:
         assert lsoda.summary[key] == pytest.approx(ref.summary[key], rel=5e-3), key
 

@@ -120,6 +120,7 @@ def test_the_balance_closes_on_the_reference_cycles(model: str, tube: float) -> 
         _check_closes(a, a.total())
 
 
+@pytest.mark.slow  # a scipy run of the reference task with tubes: 18 s
 def test_the_balance_closes_on_the_scipy_engine_too() -> None:
     r = pneusim.simulate(pneusim.System(), pneusim.reference_task(True),
                          pneusim.SolverOptions(engine="scipy"))

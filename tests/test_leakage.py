@@ -83,7 +83,8 @@ def test_the_piston_seal_equalises_two_chambers_as_the_closed_form_says(engine: 
     assert r.summary["leak_piston_kg"] == pytest.approx(d.m_lkp.iloc[-1], rel=1e-12)
 
 
-@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("engine", [pytest.param("scipy", marks=pytest.mark.slow),
+                                    "compiled"])  # scipy: two runs with tubes, 17 s
 def test_leakage_keeps_the_air_balance_of_the_reference_cycle(engine: str) -> None:
     system = pneusim.System().with_overrides({"valve.q_leak": "10 l/min",
                                               "cylinder.q_leak": "2 l/min"})

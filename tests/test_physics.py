@@ -263,6 +263,7 @@ def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes
         s["extension_time_s"] + s["retraction_time_s"] + 1.0, rel=1e-9)
 
 
+@pytest.mark.parametrize("engine", ["compiled", pytest.param("scipy", marks=pytest.mark.slow)])
 def test_stroke_times_and_supply_air_converge_with_the_tolerance(engine):
     base = pneusim.simulate(options=opts(engine, rtol=1e-6)).summary
     tight = pneusim.simulate(options=opts(engine, rtol=1e-7)).summary

@@ -18,9 +18,11 @@ from scipy.optimize import brentq
 
 from pneusim.model.orifice import ORIFICE, flow_constants, signed_flow
 from pneusim.model.tubes import (
+    HISTORY_BLOCKS,
     WaveHistory,
     attenuation,
     chamber_end_flow,
+    history_misfit,
     junction_flow,
     line_resistance,
     resistance_coefficient,
@@ -725,24 +727,54 @@ def test_the_compiled_history_keeps_both_slopes_where_the_piston_hits_its_stop()
     assert t_stop - 1e-3 <= times[i] <= t_stop
 
 
-def test_the_tubes_ringing_in_a_dwell_converges_with_the_tolerance():
-    # After the retraction the cap chamber and its tube ring about 1 kPa either side of
-    # ambient. Each step's error is within its tolerance (a chamber's air to 30 rtol Ps of
-    # its volume), and over the dwell's steps at the delay's bound those errors add up in
-    # the ringing: the recorded P1 is 650 Pa off a tight run at rtol 1e-6, 25 Pa at 1e-8
-    # (README, known limits). What must hold: it converges, ten times closer or more for
-    # a hundred times in rtol, to within 50 Pa at rtol 1e-8.
+def test_history_misfit_by_hand():
+    # One wave, from 1e5 Pa to 1.02e5 Pa over 1 ms with zero slopes at both ends: the
+    # cubic at the middle is the mean, 1.01e5 Pa. A stage that sent 40 Pa more misses it by
+    # 40 / (rtol (30 Ps + |w_s|)) = 40 / (1e-6 (30 * 6e5 + 101040)) tolerances.
+    last = np.zeros(HISTORY_BLOCKS)
+    last[0] = 1e5
+    w = np.array([1.02e5, 0.0])
+    got = history_misfit(last, w, 1, 1e-3, 0.5, np.array([1.01e5 + 40.0]), 30.0, 1e-6, 6e5)
+    assert got == pytest.approx(40.0 / (1e-6 * (30.0 * 6e5 + 101040.0)), rel=1e-12)
+    # a straight wave with its true slopes at both ends is met exactly anywhere
+    last[2] = 2e7  # the slope after the row, Pa/s
+    w = np.array([1.2e5, 2e7])
+    for s in (0.2, 0.5, 0.8):
+        assert history_misfit(last, w, 1, 1e-3, s, np.array([1e5 + 2e4 * s]), 30.0, 1e-6,
+                              6e5) < 1e-9
+    # the limiter is the history's own: a slope against the change counts as none, so the
+    # stage that follows that slope is missed by what the limited cubic says (the mean of
+    # the ends, both tangents zero)
+    last[2] = -2e7
+    w = np.array([1.2e5, 0.0])
+    got = history_misfit(last, w, 1, 1e-3, 0.5, np.array([1.1e5 - 500.0]), 30.0, 1e-6, 6e5)
+    assert got == pytest.approx(500.0 / (1e-6 * (18.0e6 + 1.1e5 - 500.0)), rel=1e-12)
+
+
+def _ringing_error(task, tight, options):
+    """Largest difference of the recorded P1 from a tight run's in the retracted dwell, Pa."""
     import pneusim
 
-    system = pneusim.System()
+    run = pneusim.simulate(pneusim.System(), task, options).timeseries
+    t = run.t.to_numpy()
+    dwell = (t > 0.85) & (t < 1.3)
+    assert dwell.sum() > 400
+    return np.abs(run.P1.to_numpy()[dwell] - np.interp(
+        t[dwell], tight.t.to_numpy(), tight.P1.to_numpy())).max()
+
+
+def test_the_tubes_ringing_in_a_dwell_is_held_to_the_tolerance():
+    # After the retraction the cap chamber and its tube ring about 1 kPa either side of
+    # ambient, with fronts that the steps at the delay's bound would not resolve: the
+    # chamber's step error stays within its tolerance while the history's cubic smears the
+    # fronts, which no error estimate sees, and the recorded P1 was 650 Pa off a tight run
+    # at rtol 1e-6. The history's misfit to the stages' waves is held to the chamber's
+    # tolerance now: 141 Pa at rtol 1e-6, 19 Pa at 1e-7 (docs/model.md, the tubes).
+    import pneusim
+
     task = pneusim.reference_task(False)
-    tight = pneusim.simulate(system, task, pneusim.SolverOptions(rtol=1e-10)).timeseries
-    off = {}
-    for rtol in (1e-6, 1e-8):
-        run = pneusim.simulate(system, task, pneusim.SolverOptions(rtol=rtol)).timeseries
-        t = run.t.to_numpy()
-        dwell = (t > 0.85) & (t < 1.3)
-        assert dwell.sum() > 400
-        off[rtol] = np.abs(run.P1.to_numpy()[dwell] - np.interp(
-            t[dwell], tight.t.to_numpy(), tight.P1.to_numpy())).max()
-    assert off[1e-8] < 50.0 and off[1e-8] < 0.1 * off[1e-6], off
+    tight = pneusim.simulate(pneusim.System(), task,
+                             pneusim.SolverOptions(rtol=1e-9, scheme="esdirk4")).timeseries
+    off = {rtol: _ringing_error(task, tight, pneusim.SolverOptions(rtol=rtol))
+           for rtol in (1e-6, 1e-7)}
+    assert off[1e-6] < 250.0 and off[1e-7] < 40.0, off

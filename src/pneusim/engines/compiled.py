@@ -38,6 +38,7 @@ from ..model.layout import (
     N_REC,
     NO,
     NY,
+    PRESSURE_SLACK,
     REC_T,
     STATE_OK,
     Rows,
@@ -45,7 +46,7 @@ from ..model.layout import (
     state_problem,
     tolerance_weights,
 )
-from ..model.tubes import HISTORY_BLOCKS
+from ..model.tubes import HISTORY_BLOCKS, history_misfit
 from . import esdirk, rules
 from .buffers import (
     record,
@@ -233,9 +234,10 @@ def wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv):
     assembly.difference_slopes(waves, wp, dt)
 
 
-SEND, KEEP, RESTART = 0, 1, 2
-"""What :func:`history_row` writes: a new row at a point of its own, a new row at an
-accepted step's end, or the slopes after the last row's time."""
+SEND, RESTART = 0, 1
+"""What :func:`history_row` writes: a new row at a point of its own, or the slopes after
+the last row's time. (An accepted step's end stores the waves and slopes its checks found,
+:func:`~pneusim.engines.buffers.store_waves`.)"""
 
 
 @compiled(borrows=True)
@@ -245,8 +247,6 @@ def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, p
     - ``SEND``: the waves sent at ``(t, y)`` and their slopes in a new row (the slope ``f``
       and the outputs ``out`` are evaluated here: a switch's point, or a step's end moved
       onto its bound);
-    - ``KEEP``: the waves ``waves[:n]`` sent at an accepted step's end (the step's check
-      found them) and their slopes in a new row, ``f`` the slope there;
     - ``RESTART``: the slopes after ``t`` in the present modes as the last row's (a switch
       made there, or a span begun), ``f`` and ``out`` those at ``(t, y)``.
 
@@ -255,8 +255,7 @@ def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, p
     """
     if how == SEND:
         esdirk.slope(t, y, k, d, ht, hw, hn, f, out, pv)
-    if how != KEEP:
-        sent_waves(t, k, ht, hw, hn, out, waves)
+    sent_waves(t, k, ht, hw, hn, out, waves)
     wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv)
     if how == RESTART:
         restart_waves(hw, hn, waves)
@@ -335,6 +334,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     nw = hw.shape[1] // HISTORY_BLOCKS  # the waves' count
     waves = np.empty(2 * nw)  # the waves sent at one time, then their slopes
     wp = np.empty(nw)
+    w_st = np.empty((n_st, nw))  # the waves sent at each stage
     if record_here:
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
             rec = room_for_rows(rec, nrec, 1)
@@ -435,6 +435,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     # satisfies: no evaluation
                     for i in range(NY):
                         K[st, i] = (z[i] - b[i]) / gh
+                    if k.has_tube and st < n_st - 1:  # the waves it sends (out: its last
+                        # iterate's outputs), for the history's check below
+                        sent_waves(t + c_st[st] * h, k, ht, hw, hn, out, w_st[st])
             if not ok:  # Newton failed (or its matrix was singular): a fresh Jacobian first,
                 # then a shorter step
                 n_rej += 1
@@ -481,6 +484,20 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     h *= rules.wave_retry_factor(dw)
                     continue
                 fac = min(fac, rules.wave_growth(dw))
+                # the waves' slopes at the step's end, and how far the history's cubic
+                # over the step would miss the waves its stages sent
+                wave_slopes(t + h, y1, f1, -rules.slope_step(h, t + h), k, d, ht, hw, hn,
+                            waves, yp, dy, out, wp, pv)
+                n_fev += 1
+                misfit = 0.0
+                for st in range(1, n_st - 1):
+                    misfit = max(misfit, history_misfit(hw[hn - 1], waves, nw, h, c_st[st],
+                                                        w_st[st], PRESSURE_SLACK, rtol, k.Ps))
+                if rules.misfit_rejects(misfit, h, k.tau):
+                    n_rej += 1
+                    h *= rules.misfit_factor(misfit)
+                    continue
+                fac = min(fac, rules.misfit_factor(misfit))
             # --- the new state must be one the model can go on from: if not, a shorter
             # step (a piston that overshot into a dead volume of 1 mm^3, say) ---
             status = state_problem(y1)
@@ -552,10 +569,9 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
                     hn = history_row(SEND, t1, y1, fz, -rules.slope_step(h, t1), k, d, ht, hw,
                                      hn, out, waves, yp, dy, wp, pv)
                     n_fev += 2
-                else:  # waves holds the waves sent at t + h, from the check above
-                    hn = history_row(KEEP, t1, y1, f1, -rules.slope_step(h, t1), k, d, ht, hw,
-                                     hn, out, waves, yp, dy, wp, pv)
-                    n_fev += 1
+                else:  # waves holds the waves sent at t + h and their slopes, from the
+                    # checks above
+                    hn = store_waves(t1, ht, hw, hn, waves)
             h_prev = t1 - t
             t = t1
             for i in range(NY):  # the step just taken is the one before the next

@@ -11,7 +11,12 @@ The scipy engine calls these from Python, the compiled engine from machine code 
   by at most :data:`WAVE_STEP` of the supply pressure
   (:func:`wave_change`, :func:`wave_rejects`); a rejected step is retried shorter
   (:func:`wave_retry_factor`) and the next step may grow only as far as the waves allow
-  (:func:`wave_growth`).
+  (:func:`wave_growth`). The history's cubic over a step must also meet the waves sent
+  inside it (at the stages, or the dense output's middle) within the tolerance of a
+  chamber's pressure (:func:`pneusim.model.tubes.history_misfit`,
+  :func:`misfit_rejects`, :func:`misfit_factor`): to the integrator's error estimate the
+  arriving waves are a given input, so without this a front ringing in a tube is smeared
+  by the history, unseen, however tight the tolerance on the states.
 - Switches at one instant over and over are chattering (Zeno behaviour): more than
   :data:`MAX_SAME_TIME_EVENTS` in a row end the run (:func:`same_time_events`).
 - Jacobians are forward differences with the step :func:`fd_step`.
@@ -88,6 +93,26 @@ def wave_retry_factor(dw: float) -> float:
 def wave_growth(dw: float) -> float:
     """The most the next step may grow after one that changed the waves by ``dw``."""
     return max(0.2, 0.9 * WAVE_STEP / dw) if dw > 0.0 else 5.0
+
+
+@jitable
+def misfit_rejects(misfit: float, h: float, tau: float) -> bool:
+    """Whether a step of ``h`` whose history misses its stages' waves by ``misfit`` is too long.
+
+    ``misfit`` per tolerance (:func:`pneusim.model.tubes.history_misfit`).
+    """
+    return misfit > 1.0 and h > WAVE_H_MIN * tau
+
+
+@jitable
+def misfit_factor(misfit: float) -> float:
+    """By how much to scale the step after a history ``misfit`` (per tolerance) over it.
+
+    The cubic's error falls with the fourth power of the step.
+    """
+    if misfit <= 0.0:
+        return 5.0
+    return min(5.0, max(0.2, 0.9 * misfit ** -0.25))
 
 
 @jitable

@@ -33,8 +33,17 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model import assembly, friction
-from ..model.layout import N_DYN, NO, NY, STATE_OK, STATE_PROBLEMS, Rows, state_problem
-from ..model.tubes import WaveHistory
+from ..model.layout import (
+    N_DYN,
+    NO,
+    NY,
+    PRESSURE_SLACK,
+    STATE_OK,
+    STATE_PROBLEMS,
+    Rows,
+    state_problem,
+)
+from ..model.tubes import WaveHistory, history_misfit
 from . import rules
 from .driver import CompiledCondition, Sample, StepRecord, condition_jumped, drive
 from .setup import RunSetup
@@ -255,16 +264,19 @@ class ScipyRun:
                 self.t, self.y = t_old, y_old
                 return None
             self.check(t_new, y_new)
-            if self.hist is not None and not self._waves_allow(t_old, t_new, y_new, solver):
+            dense = solver.dense_output()
+            if self.hist is not None and not self._waves_allow(t_old, t_new, y_new, solver,
+                                                               dense):
                 self.t, self.y = t_old, y_old  # retried from the last accepted point
                 return None
-            dense = solver.dense_output()
             g_new = self.events(y_new)
             hit = np.nonzero((g_old < 0.0) & (g_new >= 0.0))[0]
             if hit.size:
                 return self._switch(dense, hit, t_old, t_new)
             self.record_span(t_old, t_new, dense)
-            self.store_waves(t_new, y_new)
+            if self.hist is not None:  # the waves and slopes the check found
+                n = self._w.size
+                self.hist.append(t_new, self._ws[:n], self._ws[n:])
             g_old = g_new
             t_old = t_new
             y_old = np.array(y_new)
@@ -305,20 +317,35 @@ class ScipyRun:
             self._mark = (t, self.n_steps, self.n_events)
 
     def _waves_allow(self, t_old: float, t_new: float, y_new: np.ndarray,
-                     solver: Any) -> bool:
-        """Whether the step to ``t_new`` changed the tubes' waves little enough to keep.
+                     solver: Any, dense: Any) -> bool:
+        """Whether the step to ``t_new`` keeps the tubes' waves and their history in bounds.
 
-        Bounds the next step (and, when it rejects, the retry) as the rules say.
+        The waves may change only so much (:func:`rules.wave_rejects`), and the history's
+        cubic over the step must meet the waves sent at its middle, found on the solver's
+        dense output, within the tolerance (:func:`rules.misfit_rejects`). Bounds the next
+        step (and, when it rejects, the retry) as the rules say. Leaves the waves sent at
+        ``t_new`` and their slopes in the run's buffer, for the history.
         """
         h = t_new - t_old
         hist = self.hist
-        dw = rules.wave_change(self.waves_sent(t_new, y_new), hist.w[hist.n - 1], self._w.size,
-                               self.k.Ps)
+        n = self._w.size
+        last = hist.w[hist.n - 1]
+        ws = self.waves_and_slopes(t_new, y_new, False)
+        dw = rules.wave_change(ws, last, n, self.k.Ps)
         if rules.wave_rejects(dw, h, self.k.tau):
             self.wave_step = h * rules.wave_retry_factor(dw)
             self.h_last = self.wave_step
             return False
-        self.wave_step = min(self.max_step, h * min(5.0, rules.wave_growth(dw)))
+        t_mid = t_old + 0.5 * h
+        w_mid = self.waves_sent(t_mid, np.asarray(dense(t_mid)))
+        misfit = history_misfit(last, ws, n, h, 0.5, w_mid, PRESSURE_SLACK, self.opt.rtol,
+                                self.k.Ps)
+        if rules.misfit_rejects(misfit, h, self.k.tau):
+            self.wave_step = h * rules.misfit_factor(misfit)
+            self.h_last = self.wave_step
+            return False
+        growth = min(5.0, rules.wave_growth(dw), rules.misfit_factor(misfit))
+        self.wave_step = min(self.max_step, h * growth)
         solver.max_step = self.wave_step
         return True
 

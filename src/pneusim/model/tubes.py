@@ -34,6 +34,12 @@ segment's other end ``tau`` earlier; the wave an end sends is ``w = p + Z_c q``.
   history's, second order, did not). Its slopes are limited so that it is monotone
   between two stored times (:func:`interval_tangents`): no wave arrives outside the values
   it was sent with, and at an extremum inside a step it is as flat as a linear history.
+  The integrators' error estimates take the arriving waves as a given input and do not
+  see the history's error, so a step is also held to the history: its cubic over the step
+  must meet the waves sent inside it within the tolerance of a chamber's pressure
+  (:func:`history_misfit`). Without that, the fronts that ring in a tube after a stroke
+  were smeared step after step, and the recorded pressures there were hundreds of pascals
+  off at rtol 1e-6.
 - Air passing through exchanges heat with the wall as in a quasi-steady heat exchanger
   (:func:`exit_temperature`): a long tube delivers it at the wall temperature, a very short
   one unchanged.
@@ -380,35 +386,65 @@ def wave_bracket(ts: np.ndarray, n: int, t: float
 
 
 @jitable
+def limited_tangents(dw: float, slope_0: float, slope_1: float, dt: float
+                     ) -> tuple[float, float]:
+    """The tangents of an interval ``dt`` long over which a wave changes by ``dw``, Pa.
+
+    ``dt`` times the wave's slopes at the interval's start and end (``slope_0``,
+    ``slope_1``, Pa/s), limited so that the interval's cubic is monotone (Fritsch and
+    Carlson, 1980): no tangent against ``dw``, and the two, per ``dw``, within a circle of
+    radius 3 (``alpha^2 + beta^2 <= 9``, scaled back onto it when outside). The wave then
+    stays between its values at the interval's ends, so no line end is sent a wave below
+    both (a negative one, say, from a slope made steep by a stiff chamber); at an extremum
+    inside an interval the cubic is as flat as a linear history.
+    """
+    if dw == 0.0:
+        return 0.0, 0.0
+    m0 = max(0.0, slope_0 * dt / dw)  # the tangents per change (the paper's alpha and
+    m1 = max(0.0, slope_1 * dt / dw)  # beta), at least 0
+    r = m0 * m0 + m1 * m1
+    if r > 9.0:
+        c = 3.0 / math.sqrt(r)
+        m0 *= c
+        m1 *= c
+    return m0 * dw, m1 * dw
+
+
+@jitable
 def interval_tangents(ts: np.ndarray, ws: np.ndarray, i: int) -> None:
     """The tangents of the interval from row ``i - 1`` to row ``i`` of a history, into row ``i``.
 
     For each wave, ``dt`` times its slope after ``ts[i - 1]`` and before ``ts[i]`` (blocks 2
-    and 1 of :data:`HISTORY_BLOCKS`), limited so that the interval's cubic is monotone
-    (Fritsch and Carlson, 1980): no tangent against the change ``dw`` over the interval,
-    and the two, per ``dw``, within a circle of radius 3 (``alpha^2 + beta^2 <= 9``,
-    scaled back onto it when outside). The wave then stays between its values
-    at the interval's ends, so no line end is sent a wave below both (a negative one, say,
-    from a slope made steep by a stiff chamber); at an extremum inside an interval the
-    cubic is as flat as a linear history. Written once per interval, when its end is stored,
-    so that reading the history is only the cubic's sum (:func:`wave_in`).
+    and 1 of :data:`HISTORY_BLOCKS`), limited (:func:`limited_tangents`). Written once per
+    interval, when its end is stored, so that reading the history is only the cubic's sum
+    (:func:`wave_in`).
     """
     n = ws.shape[1] // HISTORY_BLOCKS
     dt = ts[i] - ts[i - 1]
     for k in range(n):
-        dw = ws[i, k] - ws[i - 1, k]
-        m0 = 0.0
-        m1 = 0.0
-        if dw != 0.0:
-            m0 = max(0.0, ws[i - 1, 2 * n + k] * dt / dw)  # the tangents per change (the
-            m1 = max(0.0, ws[i, n + k] * dt / dw)  # paper's alpha and beta), at least 0
-            r = m0 * m0 + m1 * m1
-            if r > 9.0:
-                c = 3.0 / math.sqrt(r)
-                m0 *= c
-                m1 *= c
-        ws[i, 3 * n + k] = m0 * dw
-        ws[i, 4 * n + k] = m1 * dw
+        ws[i, 3 * n + k], ws[i, 4 * n + k] = limited_tangents(
+            ws[i, k] - ws[i - 1, k], ws[i - 1, 2 * n + k], ws[i, n + k], dt)
+
+
+@jitable
+def history_misfit(last: np.ndarray, w: np.ndarray, n: int, dt: float, s: float,
+                   w_s: np.ndarray, slack: float, rtol: float, Ps: float) -> float:
+    """How far the history's cubic over a step misses the waves sent inside it, per tolerance.
+
+    The step goes from the history's last row ``last`` to the waves and slopes ``w``
+    (``w[:n]``, ``w[n:2n]``) sent ``dt`` later; ``w_s`` are the waves sent at fraction
+    ``s`` of it (a stage's). Each misfit is measured against ``rtol (slack Ps + |w_s|)``,
+    the tolerance of a chamber's pressure (:func:`pneusim.model.layout.tolerance_weights`);
+    the largest is returned. The integrators' error estimates do not see this error: to
+    them the arriving waves are a given input.
+    """
+    h00, h10, h01, h11 = hermite_basis(s)
+    worst = 0.0
+    for k in range(n):
+        T0, T1 = limited_tangents(w[k] - last[k], last[2 * n + k], w[n + k], dt)
+        cubic = h00 * last[k] + h10 * T0 + h01 * w[k] + h11 * T1
+        worst = max(worst, abs(w_s[k] - cubic) / (rtol * (slack * Ps + abs(w_s[k]))))
+    return worst
 
 
 @jitable
