@@ -53,14 +53,25 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def tight_options(quick: bool) -> pneusim.SolverOptions:
+    """The tight runs the errors are measured against: scipy's Radau at rtol 1e-8.
+
+    Independent of the compiled engine; rtol 1e-6 for ``--quick``. Since a step is held to
+    the tubes' history as well as to the states' error (the history's misfit,
+    :func:`pneusim.model.tubes.history_misfit`), no step limit is needed for the history's
+    accuracy; the scipy engine's run at 1e-8 takes about a minute with tubes (at 1e-10 it
+    would take many).
+    """
+    return pneusim.SolverOptions(engine="scipy", method="Radau",
+                                 rtol=1e-6 if quick else 1e-8)
+
+
 def engines(rtol: float, quick: bool) -> None:
     """Section 1: every engine on the reference task, against a tight-tolerance run."""
     print(f"\n1. Reference task, rtol = {rtol:g}: time, steps, error against a tight run")
     for bridging in (False, True):
         task = pneusim.reference_task(bridging)
-        tight = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(
-            engine="scipy", method="Radau", rtol=1e-10 if not quick else 1e-8,
-            max_step=2e-4)).summary
+        tight = pneusim.simulate(scenario=task, options=tight_options(quick)).summary
         rows = []
         runs = [("compiled", "TR-BDF2")] + [("scipy", m) for m in ("Radau", "BDF", "LSODA")]
         for engine, method in runs:
@@ -150,8 +161,7 @@ def real_time_factor(quick: bool) -> None:
     for label, system in (("1 m tubes (reference)", pneusim.System()),
                           ("no tubes (tube.L_t = 0)",
                            pneusim.System().with_overrides({"tube.L_t": 0.0}))):
-        tight = pneusim.simulate(system, task, pneusim.SolverOptions(
-            engine="scipy", rtol=1e-10 if not quick else 1e-8, max_step=2e-4)).summary
+        tight = pneusim.simulate(system, task, tight_options(quick)).summary
         cold, warm = evaluation_cost(system, 20_000 if quick else 200_000)
         print(f"   {label}: one evaluation of the right-hand side {warm * 1e6:.2f} us"
               + (f" (its tubes' nodes solved from the arriving wave: {cold * 1e6:.2f} us)"

@@ -10,8 +10,9 @@ and largest error of the stroke times and supply air (the run's and each cycle's
 tight run of the same variant.
 
 The tight runs are the compiled engine's own (``esdirk4`` at rtol 1e-11 without tubes,
-TR-BDF2 at 1e-10 with them, a few seconds in all) unless ``--scipy`` asks for scipy's Radau
-at rtol 1e-10 (independent of the engine, about ten minutes for 16 variants).
+TR-BDF2 at 1e-10 with them, a minute in all) unless ``--scipy`` asks for scipy's Radau
+(independent of the engine): at rtol 1e-10 without tubes, 1e-8 with them, where the steps
+the tubes' history is held to make it slow (half an hour for 16 variants).
 
     python benchmarks/ensemble.py                      # 16 variants, every scheme
     python benchmarks/ensemble.py --variants 4 --schemes trbdf2
@@ -54,7 +55,8 @@ def figures(summary: dict) -> list[float]:
 def tight(system: pneusim.System, scipy: bool) -> list[float]:
     """The figures of a tight run of ``system``."""
     if scipy:
-        opt = pneusim.SolverOptions(engine="scipy", rtol=1e-10, max_step=2e-4)
+        opt = pneusim.SolverOptions(engine="scipy",
+                                    rtol=1e-8 if system.tube.L_t > 0.0 else 1e-10)
     elif system.tube.L_t > 0.0:
         opt = pneusim.SolverOptions(rtol=1e-10)
     else:

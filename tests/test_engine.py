@@ -151,7 +151,8 @@ def test_a_run_whose_series_would_grow_without_bound_is_refused_up_front():
     check_rows(hour, pneusim.SolverOptions(dt_out=0.1))
 
 
-@pytest.mark.parametrize("engine", ["scipy", "compiled"])
+@pytest.mark.parametrize("engine", [pytest.param("scipy", marks=pytest.mark.slow),
+                                    "compiled"])  # scipy: 8 s
 def test_a_result_counts_the_integrators_work(engine):
     system = pneusim.System()
     res = pneusim.simulate(system, pneusim.reference_task(False),

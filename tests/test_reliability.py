@@ -116,8 +116,8 @@ def test_a_row_count_in_a_refusal_is_short():
     assert "1.44e+14 rows" in str(info.value)
 
 
-@pytest.mark.parametrize("engine", ["compiled", "scipy"])
-def test_a_dead_volume_at_its_lower_limit_runs_on_both_engines(engine):
+@pytest.mark.parametrize("engine", ["compiled", pytest.param("scipy", marks=pytest.mark.slow)])
+def test_a_dead_volume_at_its_lower_limit_runs_on_both_engines(engine):  # scipy: 12 s
     # The piston, stopping hard against a chamber of 1 mm^3, once overshot its stop in one
     # step by more than the chamber is long; that step is now retried shorter.
     system = pneusim.System().with_overrides({"cylinder.V01": 1e-9, "cylinder.V02": 1e-9})
