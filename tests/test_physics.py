@@ -71,11 +71,12 @@ def test_supply_minus_exhaust_equals_change_of_air_held(bridging_run):
 def test_tube_at_rest_holds_its_volume_of_air(bridging_run):
     # After the final dwell the tubes are at rest at their chambers' pressures; the air
     # they hold (integrated end flows) must be P V_t / (R T_w) up to the discretisation of
-    # the transport delay (0.15 % at the default step limit, 0.03 % at 0.1 ms).
+    # the transport delay: at most 0.075 % since the history's misfit is held to the
+    # tolerance (0.19 % on the compiled engine and 0.39 % on scipy's before).
     d = bridging_run.timeseries
     V_t = math.pi * 0.004**2 / 4 * 1.0
     for m_t, P in ((d.m_t1, d.P1), (d.m_t2, d.P2)):
-        assert m_t.iloc[-1] == pytest.approx(P.iloc[-1] * V_t / (R * T0), rel=0.004)
+        assert m_t.iloc[-1] == pytest.approx(P.iloc[-1] * V_t / (R * T0), rel=1.5e-3)
 
 
 def no_tube(**kw):
