@@ -778,3 +778,19 @@ def test_the_tubes_ringing_in_a_dwell_is_held_to_the_tolerance():
     off = {rtol: _ringing_error(task, tight, pneusim.SolverOptions(rtol=rtol))
            for rtol in (1e-6, 1e-7)}
     assert off[1e-6] < 250.0 and off[1e-7] < 40.0, off
+
+
+def test_the_misfit_rules_by_hand():
+    # A misfit of e tolerances scales the step by 0.9 e^(-1/4) (the cubic's error is of
+    # fourth order), between 0.2 and 5; it rejects a step only when over one tolerance
+    # and while the step is longer than 1/64 of a segment's delay.
+    from pneusim.engines import rules
+
+    assert rules.misfit_factor(16.0) == pytest.approx(0.45, rel=1e-12)
+    assert rules.misfit_factor(0.0) == 5.0
+    assert rules.misfit_factor(1e-6) == 5.0
+    assert rules.misfit_factor(1e6) == 0.2
+    tau = 1e-3
+    assert rules.misfit_rejects(2.0, 0.5 * tau, tau)
+    assert not rules.misfit_rejects(0.99, tau, tau)
+    assert not rules.misfit_rejects(2.0, tau / 100.0, tau)
