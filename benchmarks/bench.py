@@ -56,14 +56,14 @@ def peak_rss_mb() -> float:
 def tight_options(quick: bool) -> pneusim.SolverOptions:
     """The tight runs the errors are measured against: scipy's Radau at rtol 1e-8.
 
-    Independent of the compiled engine; rtol 1e-6 for ``--quick``. Since a step is held to
+    Independent of the compiled engine; rtol 1e-7 for ``--quick``. Since a step is held to
     the tubes' history as well as to the states' error (the history's misfit,
     :func:`pneusim.model.tubes.history_misfit`), no step limit is needed for the history's
     accuracy; the scipy engine's run at 1e-8 takes about a minute with tubes (at 1e-10 it
     would take many).
     """
     return pneusim.SolverOptions(engine="scipy", method="Radau",
-                                 rtol=1e-6 if quick else 1e-8)
+                                 rtol=1e-7 if quick else 1e-8)
 
 
 def engines(rtol: float, quick: bool) -> None:
