@@ -78,9 +78,18 @@ def wave_change(w: np.ndarray, w_last: np.ndarray, n: int, Ps: float) -> float:
 
 
 @jitable
+def wave_may_shorten(h: float, tau: float) -> bool:
+    """Whether a step of ``h`` may still be shortened for the tubes' waves or their history.
+
+    Not below :data:`WAVE_H_MIN` of a segment's delay ``tau``.
+    """
+    return h > WAVE_H_MIN * tau
+
+
+@jitable
 def wave_rejects(dw: float, h: float, tau: float) -> bool:
     """Whether a step of ``h`` that changed the waves by ``dw`` (per Ps) is too long."""
-    return dw > WAVE_STEP and h > WAVE_H_MIN * tau
+    return dw > WAVE_STEP and wave_may_shorten(h, tau)
 
 
 @jitable
@@ -101,7 +110,7 @@ def misfit_rejects(misfit: float, h: float, tau: float) -> bool:
 
     ``misfit`` per tolerance (:func:`pneusim.model.tubes.history_misfit`).
     """
-    return misfit > 1.0 and h > WAVE_H_MIN * tau
+    return misfit > 1.0 and wave_may_shorten(h, tau)
 
 
 @jitable

@@ -333,21 +333,26 @@ class ScipyRun:
         ws = self.waves_and_slopes(t_new, y_new, False)
         dw = rules.wave_change(ws, last, n, self.k.Ps)
         if rules.wave_rejects(dw, h, self.k.tau):
-            self.wave_step = h * rules.wave_retry_factor(dw)
-            self.h_last = self.wave_step
-            return False
+            return self._retry_shorter(h * rules.wave_retry_factor(dw))
         t_mid = t_old + 0.5 * h
         w_mid = self.waves_sent(t_mid, np.asarray(dense(t_mid)))
         misfit = history_misfit(last, ws, n, h, 0.5, w_mid, PRESSURE_SLACK, self.opt.rtol,
                                 self.k.Ps)
         if rules.misfit_rejects(misfit, h, self.k.tau):
-            self.wave_step = h * rules.misfit_factor(misfit)
-            self.h_last = self.wave_step
-            return False
+            return self._retry_shorter(h * rules.misfit_factor(misfit))
         growth = min(5.0, rules.wave_growth(dw), rules.misfit_factor(misfit))
         self.wave_step = min(self.max_step, h * growth)
         solver.max_step = self.wave_step
         return True
+
+    def _retry_shorter(self, h: float) -> bool:
+        """A step the tubes' rules rejected: the retry (and the steps after it) at most ``h``.
+
+        Returns False, the verdict of :meth:`_waves_allow`.
+        """
+        self.wave_step = h
+        self.h_last = h
+        return False
 
     def _switch(self, dense: Any, hit: np.ndarray, t_old: float, t_new: float) -> str | None:
         """Go to the earliest switch in ``(t_old, t_new]`` and make it.
