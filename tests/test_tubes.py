@@ -173,11 +173,11 @@ def test_junction_flow_laminar_closed_form():
         expected = (c_l - c_r) / (2.0 * ZC + _r_lam(1.0, D_T, P, n))
         j = junction_flow(c_l, c_r, ZC, n, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
         assert reynolds(j, D_T, MU) < RE_LAM
-        assert j == pytest.approx(expected, rel=1e-10)
+        assert j == pytest.approx(expected, rel=1e-10, abs=0.0)
     # first case by hand: P = 500025, r = 36.2 * 84134.05 / (500025 * 1.2566371e-5)
     #   = 484706.4;  j = 50 / (4.6164276e7 + 484706.4) = 1.071835e-6 kg/s
     j = junction_flow(5.0005e5, 5.0e5, ZC, 1, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
-    assert j == pytest.approx(1.071835e-6, rel=1e-6)
+    assert j == pytest.approx(1.071835e-6, rel=1e-6, abs=0.0)
     assert junction_flow(4e5, 4e5, ZC, 1, 1.0, D_T, A_T, MU, R, T, RE_LAM, RE_TURB) == 0.0
 
 
@@ -207,28 +207,91 @@ def test_junction_flow_turbulent_in_blend_region():
     assert j * (2.0 * ZC + r) == pytest.approx(c_l - c_r, rel=1e-9)
 
 
+def _junction_balance(j, c_l, c_r, n, L_t, D_t):
+    """``j (2 Z_c + r(j)) - |c_l - c_r|`` of a junction, ``r`` by hand from eq. (4)-(6)."""
+    A_t = math.pi * D_t**2 / 4.0
+    Zc = C_ISO / A_t
+    Re = 4.0 * j / (math.pi * D_t * MU)
+    lam = 32.0 * MU / D_t**2
+
+    def turb(re):
+        return 0.158 * MU * re**0.75 / D_t**2
+
+    if Re <= RE_LAM:
+        R_t = lam
+    elif Re >= RE_TURB:
+        R_t = turb(Re)
+    else:
+        R_t = lam + (turb(RE_TURB) - lam) * (Re - RE_LAM) / (RE_TURB - RE_LAM)
+    P = 0.5 * (c_l + c_r)
+    return j * (2.0 * Zc + R_t * L_t * R * T / (P * A_t * n)) - abs(c_l - c_r)
+
+
+def test_junction_flow_matches_brentq_in_every_regime_and_at_its_bounds():
+    # random lines and wave differences, and roots placed a hair either side of Re_lam and
+    # Re_turb (where the resistance's slope jumps and Newton's error bound changes): the
+    # flow to 1e-12 of the balance's root found by bisection to the last bits
+    rng = np.random.default_rng(11)
+    cases = []
+    for _ in range(400):
+        L_t, D_t, n = float(rng.uniform(0.05, 20.0)), float(rng.uniform(1e-3, 12e-3)), int(
+            rng.integers(1, 8))
+        c_r = float(rng.uniform(1e5, 9e5))
+        cases.append((c_r * float(1.0 + 10.0 ** rng.uniform(-5.0, -0.3)), c_r, n, L_t, D_t))
+    bounds = []
+    for _ in range(300):
+        bounds.append((RE_TURB if rng.random() < 0.7 else RE_LAM,
+                       float(rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-12.0, -5.0)),
+                       float(rng.uniform(0.1, 20.0)), float(rng.uniform(1e-3, 1e-2)),
+                       int(rng.integers(1, 5)), float(rng.uniform(1.5e5, 8e5))))
+    # roots a hair below Re_turb where Newton's last step crosses it: without the check that
+    # a step stays in one regime, these erred by 5.6e-10 and 5.8e-11
+    bounds += [(RE_TURB, -6.71787402531447e-09, 18.436406494472255, 0.006066298583917631, 1,
+                633541.6347778556),
+               (RE_TURB, -2.746251017338345e-10, 3.964943481241336, 0.0010204795930104401, 3,
+                320761.4452697808)]
+    for Re_at, rel, L_t, D_t, n, c_r in bounds:
+        j = (1.0 + rel) * Re_at * math.pi * D_t * MU / 4.0
+        # c_l from the balance at j (the mean pressure moves with c_l: a fixed point)
+        c_l = c_r
+        for _ in range(60):
+            c_l = c_r + _junction_balance(j, c_l, c_r, n, L_t, D_t) + (c_l - c_r)
+        cases.append((c_l, c_r, n, L_t, D_t))
+    seen = Counter()
+    for c_l, c_r, n, L_t, D_t in cases:
+        A_t = math.pi * D_t**2 / 4.0
+        j = junction_flow(c_l, c_r, C_ISO / A_t, n, L_t, D_t, A_t, MU, R, T, RE_LAM, RE_TURB)
+        cap = c_l / (2.0 * C_ISO / A_t)
+        ref = brentq(_junction_balance, 0.0, abs(c_l - c_r) / (2.0 * C_ISO / A_t),
+                     args=(c_l, c_r, n, L_t, D_t), xtol=1e-300, rtol=4.0 * np.finfo(float).eps)
+        assert j == pytest.approx(min(ref, cap), rel=1e-12, abs=0.0), (c_l, c_r, n, L_t, D_t)
+        Re = reynolds(j, D_t, MU)
+        seen["laminar" if Re <= RE_LAM else "turbulent" if Re >= RE_TURB else "between"] += 1
+    assert min(seen["laminar"], seen["between"], seen["turbulent"]) >= 20, seen
+
+
 def test_junction_flow_mach_cap():
     # short line (1 mm, tiny r) with a negative arriving wave on the right: the balance
     # would give j ~ 1.5e5 / (2 Z_c) = 3.249e-3, above the cap c_l / (2 Z_c) = 2.166e-3
     cap = 1.0e5 / (2.0 * ZC)
     assert cap == pytest.approx(2.166176e-3, rel=1e-6)
     j = junction_flow(1.0e5, -5.0e4, ZC, 1, 1e-3, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
-    assert j == pytest.approx(cap, rel=1e-12)
+    assert j == pytest.approx(cap, rel=1e-12, abs=0.0)
     j = junction_flow(-5.0e4, 1.0e5, ZC, 1, 1e-3, D_T, A_T, MU, R, T, RE_LAM, RE_TURB)
-    assert j == pytest.approx(-cap, rel=1e-12)
+    assert j == pytest.approx(-cap, rel=1e-12, abs=0.0)
     # no wave sent from the junction goes negative: c_l - 2 Z_c j >= 0
     assert 1.0e5 - 2.0 * ZC * cap == pytest.approx(0.0, abs=1e-6)
 
 
 def test_chamber_end_flow():
     # (c_arr - P) / Z_c: 1e4 / 2.3082138e7 = 4.332354e-4 kg/s into the chamber
-    assert chamber_end_flow(5.1e5, 5.0e5, ZC) == pytest.approx(4.332354e-4, rel=1e-6)
-    assert chamber_end_flow(4.9e5, 5.0e5, ZC) == pytest.approx(-4.332354e-4, rel=1e-6)
+    assert chamber_end_flow(5.1e5, 5.0e5, ZC) == pytest.approx(4.332354e-4, rel=1e-6, abs=0.0)
+    assert chamber_end_flow(4.9e5, 5.0e5, ZC) == pytest.approx(-4.332354e-4, rel=1e-6, abs=0.0)
     assert chamber_end_flow(3e5, 3e5, ZC) == 0.0
     # capped at Mach 1 into the chamber: c_arr / (2 Z_c); 2e5 into 0.5e5 would be 1.5e5/Z_c
-    assert chamber_end_flow(2e5, 0.5e5, ZC) == pytest.approx(1e5 / ZC, rel=1e-12)
+    assert chamber_end_flow(2e5, 0.5e5, ZC) == pytest.approx(1e5 / ZC, rel=1e-12, abs=0.0)
     # out of a chamber at high pressure: no cap needed (the wave sent, 2P - c_arr, is > 0)
-    assert chamber_end_flow(1e5, 7e5, ZC) == pytest.approx(-6e5 / ZC, rel=1e-12)
+    assert chamber_end_flow(1e5, 7e5, ZC) == pytest.approx(-6e5 / ZC, rel=1e-12, abs=0.0)
 
 
 VALVE_A = 6.0 * math.pi * 1.0e-3**2  # fully open 5/3 edge, 1.8849556e-5 m^2

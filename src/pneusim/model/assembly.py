@@ -320,11 +320,11 @@ def evaluate_from(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.n
         pv1, qs1, qe1 = tubes.valve_end_node(c1v, k.Zc, k.law_v, A_s1, A_e1, k.c_f, C_s1, C_e1,
                                              b_s1, b_e1, k.m_v, k.Ps, k.Ts, k.Pa, k.Ta, Tv1,
                                              k.kappa, k.R, k.C1, k.C2, k.p_cr, k.b_lam,
-                                             k.k_lkv, pv1_start)
+                                             k.k_lkv, pv1_start, k.psi_lam)
         pv2, qs2, qe2 = tubes.valve_end_node(c2v, k.Zc, k.law_v, A_s2, A_e2, k.c_f, C_s2, C_e2,
                                              b_s2, b_e2, k.m_v, k.Ps, k.Ts, k.Pa, k.Ta, Tv2,
                                              k.kappa, k.R, k.C1, k.C2, k.p_cr, k.b_lam,
-                                             k.k_lkv, pv2_start)
+                                             k.k_lkv, pv2_start, k.psi_lam)
         q_lks = leak_flow(k.k_lkv, k.Ps, pv1) + leak_flow(k.k_lkv, k.Ps, pv2)
         q_lke = leak_flow(k.k_lkv, pv1, k.Pa) + leak_flow(k.k_lkv, pv2, k.Pa)
         Tc1, Tc2 = T1, T2

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 from ..params import COMPONENTS, TABLE_ROWS, System
 from . import tubes
-from .orifice import flow_constants, leak_coefficient
+from .orifice import flow_constants, leak_coefficient, subsonic_factor
 
 
 def _tube_wave_speed(s: System) -> float:
@@ -52,6 +52,7 @@ DERIVED: dict[str, tuple[type, Callable[[System], Any]]] = {
     "C1": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[0]),
     "C2": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[1]),
     "p_cr": (float, lambda s: flow_constants(s.gas.kappa, s.gas.R)[2]),
+    "psi_lam": (float, lambda s: subsonic_factor(s.valve.b_lam, s.gas.kappa)),
     "A1": (float, lambda s: s.cylinder.A1),
     "A2": (float, lambda s: s.cylinder.A2),
     "Ar": (float, lambda s: s.cylinder.Ar),
@@ -76,7 +77,9 @@ DERIVED: dict[str, tuple[type, Callable[[System], Any]]] = {
 the model uses it: ``c_p`` and ``c_v`` the specific heats at constant pressure and volume
 (J/(kg K)), ``Pr_04`` the power
 ``Pr^0.4`` of the Prandtl number ``mu c_p / k_gas`` in the tube's Nusselt number, ``C1``,
-``C2``, ``p_cr`` the flow constants of eq. (9), ``A1``, ``A2``, ``Ar`` the piston and rod
+``C2``, ``p_cr`` the flow constants of eq. (9), ``psi_lam`` the subsonic shape of eq. (8)
+at ``valve.b_lam`` (:func:`~pneusim.model.orifice.subsonic_factor`: a power less in every
+node of a tube's valve end), ``A1``, ``A2``, ``Ar`` the piston and rod
 areas, ``M`` the moving mass of eq. (1), ``has_tube``, the tube's bore area ``A_t``, wave
 speed ``c_w``, characteristic impedance ``Zc`` and segment delay ``tau``, the bridge's area
 ``A_b``, the laminar leakage coefficients (kg/(s Pa^2),

@@ -177,15 +177,27 @@ def attenuation(R_t: float, R: float, T: float, L_t: float, P: float, c: float) 
 
 
 @jitable
+def _flow_regime(Re: float, Re_lam: float, Re_turb: float) -> int:
+    """0 laminar (``Re <= Re_lam``), 2 turbulent (``Re >= Re_turb``), 1 in between."""
+    return 0 if Re <= Re_lam else (2 if Re >= Re_turb else 1)
+
+
+@jitable
 def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_t: float,
                   D_t: float, A_t: float, mu: float, R: float, T: float, Re_lam: float,
                   Re_turb: float) -> float:
     """Mass flow through a junction between two segments, towards the chamber, kg/s.
 
     Solves ``j (2 Z_c + r(j)) = c_left - c_right``, ``r`` being this junction's share of the
-    line resistance at the local mean pressure ``(c_left + c_right) / 2``; Newton's method
-    from the laminar solution, which bounds the root from above (``r`` grows with ``|j|``).
-    The flow a segment delivers is capped at Mach 1.
+    line resistance at the local mean pressure ``(c_left + c_right) / 2``. Where the laminar
+    solution is laminar (``Re <= Re_lam``) it is the root; else Newton's method from it,
+    which bounds the root from above (``r`` grows with ``|j|``). For this balance
+    ``g(j) = j (2 Z_c + r(j)) - |dc|`` (``r`` linear in ``j`` or growing as ``j^(3/4)``)
+    ``g'' j < 2 g'`` within each regime, so Newton's error after a step that stays in one
+    (:func:`_flow_regime`) is below ``(step / j)^2 j``: the iteration stops after such a
+    step below ``1e-7 j``, where what is left is below ``1e-14 j`` (a step below
+    ``1e-13 j`` would have shown that one iteration later), or after any step below
+    ``1e-13 j``. The flow a segment delivers is capped at Mach 1.
     """
     dc = c_left - c_right
     if dc == 0.0:
@@ -194,15 +206,20 @@ def junction_flow(c_left: float, c_right: float, Zc: float, n_junctions: int, L_
     scale = line_resistance(1.0, L_t, R, T, P, A_t) / n_junctions  # per unit R_t
     mag = abs(dc)
     j = mag / (2.0 * Zc + scale * resistance_coefficient(0.0, mu, D_t, Re_lam, Re_turb))
-    for _ in range(50):
-        R_t, dR_t = resistance_gradient(reynolds(j, D_t, mu), mu, D_t, Re_lam, Re_turb)
-        r = scale * R_t
-        g = j * (2.0 * Zc + r) - mag
-        dg = 2.0 * Zc + r + j * scale * dR_t * 4.0 / (math.pi * D_t * mu)
-        step = g / dg
-        j -= step
-        if abs(step) <= 1e-13 * j:
-            break
+    Re = reynolds(j, D_t, mu)
+    if Re > Re_lam:
+        for _ in range(50):
+            R_t, dR_t = resistance_gradient(Re, mu, D_t, Re_lam, Re_turb)
+            r = scale * R_t
+            g = j * (2.0 * Zc + r) - mag
+            dg = 2.0 * Zc + r + j * scale * dR_t * 4.0 / (math.pi * D_t * mu)
+            step = g / dg
+            j -= step
+            Re_new = reynolds(j, D_t, mu)
+            if abs(step) <= 1e-13 * j or (abs(step) <= 1e-7 * j and _flow_regime(
+                    Re, Re_lam, Re_turb) == _flow_regime(Re_new, Re_lam, Re_turb)):
+                break
+            Re = Re_new
     cap = (c_left if dc > 0.0 else c_right) / (2.0 * Zc)
     j = min(j, cap)
     return j if dc > 0.0 else -j
@@ -266,7 +283,8 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
                    C_sup: float, C_ex: float, b_sup: float, b_ex: float, m: float, Ps: float,
                    Ts: float, Pa: float, Ta: float, T_line: float, kappa: float, R: float,
                    C1: float, C2: float, p_cr: float, b_lam: float,
-                   k_lk: float, p_start: float = math.nan) -> tuple[float, float, float]:
+                   k_lk: float, p_start: float = math.nan, psi_lam: float = math.nan
+                   ) -> tuple[float, float, float]:
     """Pressure at the valve end of a line and the flows through the valve's two edges.
 
     Solves ``p = c_arr + Z_c q(p)`` with ``q(p) = q_sup(p) - q_ex(p)`` the flow into the
@@ -289,6 +307,8 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
     are those of the returned pressure, already computed. ``p0`` is ``p_start`` where that
     lies in the bracket above (the node's pressure at a nearby state, which the integrator
     passes on from one evaluation to the next: a few iterations fewer), else ``c_arr``.
+    ``psi_lam`` is ``subsonic_factor(b_lam, kappa)``, a constant of the valve's gas (the
+    model passes it on: a power less in every node); NaN: computed here.
 
     Returns ``(p, q_sup, q_ex)`` in Pa, kg/s, kg/s.
     """
@@ -296,7 +316,8 @@ def valve_end_node(c_arr: float, Zc: float, law: int, A_sup: float, A_ex: float,
     if closed and k_lk == 0.0:
         return c_arr, 0.0, 0.0
     tol = 1e-13
-    psi_lam = subsonic_factor(b_lam, kappa)  # once, not in every flow of the linear region
+    if math.isnan(psi_lam):  # once, not in every flow of the linear region
+        psi_lam = subsonic_factor(b_lam, kappa)
     cap = -c_arr / (2.0 * Zc)
     top = max(Ps, c_arr)
     p = p_start if 0.5 * c_arr <= p_start <= top else c_arr  # NaN: c_arr
