@@ -31,8 +31,11 @@ def test_supply_edge_closed_below_and_fully_open_above():
     # closed for x_s <= p_w - R_h = 0.05 mm, fully open for x_s >= p_w + R_h = 2.05 mm
     for x_s in (-2.0e-3, 0.0, 0.04e-3, P_W - R_H):
         assert area_in(x_s, P_W, R_H, N_H) == 0.0
-    for x_s in (P_W + R_H, 2.1e-3, 3.0e-3):
-        assert area_in(x_s, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-15)
+    for x_s in (2.1e-3, 3.0e-3):
+        assert area_in(x_s, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-15, abs=0.0)
+    # at the bound itself, p_w - (p_w + R_h) is -R_h within a rounding, where the segment's
+    # acos turns that rounding into its square root: full to 1e-9 (1.6e-10 here)
+    assert area_in(P_W + R_H, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-9, abs=0.0)
     assert FULL == pytest.approx(1.8849556e-5, rel=1e-7)
 
 
@@ -77,9 +80,10 @@ def test_seed_form_of_exhaust_edge_for_negative_spool():
         x_s = -(P_W - R_H) - frac * 2.0 * R_H
         seed = _seed_arctan_area(abs(x_s), P_W, R_H, N_H)
         assert area_ex(x_s, P_W, R_H, N_H) == pytest.approx(seed, rel=1e-12)
-    # fully open at x_s <= -p_w - R_h, closed at x_s >= -p_w + R_h
-    assert area_ex(-P_W - R_H, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-15)
-    assert area_ex(-2.1e-3, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-15)
+    # fully open at x_s <= -p_w - R_h (at the bound itself to 1e-9, as for the supply edge),
+    # closed at x_s >= -p_w + R_h
+    assert area_ex(-P_W - R_H, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-9, abs=0.0)
+    assert area_ex(-2.1e-3, P_W, R_H, N_H) == pytest.approx(FULL, rel=1e-15, abs=0.0)
     assert area_ex(-P_W + R_H, P_W, R_H, N_H) == 0.0
     assert area_ex(1.0e-3, P_W, R_H, N_H) == 0.0
 

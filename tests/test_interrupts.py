@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import select
 import signal
 import subprocess
 import sys
@@ -47,6 +48,14 @@ def _warm_cache() -> None:
                    check=True, capture_output=True, timeout=600)
 
 
+READY = "import sys\nimport pneusim.cli\nprint('ready', flush=True)\n"
+"""What each child runs first, once its imports are done: the signals below are timed from
+that line, not from the child's start (importing pneusim alone takes 0.7-2.3 s on the
+machines of this project, longer under load)."""
+CLI = [sys.executable, "-c", READY + "sys.exit(pneusim.cli.main())"]
+"""``python -m pneusim`` with the ready line first (its arguments follow)."""
+
+
 def _start(args: list[str], cwd: Path) -> subprocess.Popen:
     return subprocess.Popen(args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -54,6 +63,10 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
 
 def _signal_and_wait(proc: subprocess.Popen, sig: int, after: float = 2.0
                      ) -> tuple[int, str, str, float]:
+    """Send ``sig`` ``after`` seconds after the child's ready line; its code, output, errors
+    (the ready line read off) and how long it took to end after the signal."""
+    ready, _, _ = select.select([proc.stdout], [], [], 120.0)
+    assert ready and proc.stdout.readline() == "ready\n", proc.communicate()
     time.sleep(after)
     assert proc.poll() is None, proc.communicate()
     t0 = time.monotonic()
@@ -67,8 +80,7 @@ def _signal_and_wait(proc: subprocess.Popen, sig: int, after: float = 2.0
 def test_a_signal_during_a_compiled_run_ends_the_command_promptly_and_cleanly(tmp_path, sig,
                                                                            code, word):
     (tmp_path / "long.toml").write_text(LONG)
-    proc = _start([sys.executable, "-m", "pneusim", "run", "long.toml", "--out", "out"],
-                  tmp_path)
+    proc = _start([*CLI, "run", "long.toml", "--out", "out"], tmp_path)
     rc, _, err, waited = _signal_and_wait(proc, sig)
     assert rc == code, err
     assert err.strip().splitlines() == [f"pneusim: {word}"]
@@ -89,7 +101,7 @@ def test_an_interrupt_through_the_python_api_is_a_keyboard_interrupt_not_a_crash
         except KeyboardInterrupt as exc:
             print("caught", type(exc).__name__, exc.__context__ is None)
         """)
-    proc = _start([sys.executable, "-c", code], tmp_path)
+    proc = _start([sys.executable, "-c", READY + code], tmp_path)
     rc, out, err, waited = _signal_and_wait(proc, signal.SIGINT)
     assert rc == 0, err
     assert out.strip() == "caught KeyboardInterrupt True"
@@ -109,7 +121,7 @@ def test_an_interrupted_batch_stops_its_workers_promptly(tmp_path):
         except KeyboardInterrupt:
             print("interrupted")
         """)
-    proc = _start([sys.executable, "-c", code], tmp_path)
+    proc = _start([sys.executable, "-c", READY + code], tmp_path)
     rc, out, err, waited = _signal_and_wait(proc, signal.SIGINT, after=3.0)
     assert rc == 0 and out.strip() == "interrupted", err
     assert waited < 15.0
@@ -127,7 +139,7 @@ def test_an_interrupted_batch_can_keep_the_variants_it_finished(tmp_path):
                            scenario=task, workers=1, keep_on_interrupt=True)
         print(result.interrupted, list(result.summary.status))
         """)
-    proc = _start([sys.executable, "-c", code], tmp_path)
+    proc = _start([sys.executable, "-c", READY + code], tmp_path)
     rc, out, err, waited = _signal_and_wait(proc, signal.SIGINT, after=4.0)
     assert rc == 0, err
     assert out.strip() == ("True ['ok', 'ok', 'not run: interrupted (Ctrl-C)', "
@@ -175,8 +187,7 @@ def test_time_excused_for_a_compile_is_not_counted_against_the_budget():
 
 def test_a_run_killed_while_simulating_leaves_nothing_and_hinders_nothing(tmp_path):
     (tmp_path / "long.toml").write_text(LONG)
-    proc = _start([sys.executable, "-m", "pneusim", "run", "long.toml", "--out", "out"],
-                  tmp_path)
+    proc = _start([*CLI, "run", "long.toml", "--out", "out"], tmp_path)
     rc, _, _, _ = _signal_and_wait(proc, signal.SIGKILL)
     assert rc == -signal.SIGKILL
     assert not (tmp_path / "out").exists()

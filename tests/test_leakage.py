@@ -24,7 +24,9 @@ ENGINES = ("scipy", "compiled")
 
 def test_the_leak_law_by_hand() -> None:
     k = leak_coefficient(10e-3 / 60, PS, PA, 287.0)
-    assert k == pytest.approx(4.1293488e-16, rel=1e-7)
+    # by hand: rho0 = 1e5 / (287 * 293.15) = 1.188579 kg/m^3, rho0 q = 1.980966e-4 kg/s,
+    # PS^2 - PA^2 = 4.797332e11 Pa^2: k = 4.129307e-16 kg/(s Pa^2)
+    assert k == pytest.approx(4.129307e-16, rel=1e-6, abs=0.0)
     assert leak_flow(k, PS, PA) == pytest.approx(RHO0 * 10e-3 / 60, rel=1e-12)
     assert leak_flow(k, 3e5, 5e5) == pytest.approx(-k * (5e5**2 - 3e5**2), rel=1e-15)
     assert leak_flow(0.0, PS, PA) == 0.0
