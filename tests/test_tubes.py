@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pneusim.model.orifice import ORIFICE, flow_constants, signed_flow
+import pneusim
+from pneusim.model.constants import build_constants
+from pneusim.model.orifice import ORIFICE, flow_constants, signed_flow, subsonic_factor
 from pneusim.model.tubes import (
     HISTORY_BLOCKS,
     WaveHistory,
@@ -358,6 +360,18 @@ def test_valve_end_node_exhaust_capped_at_mach_one():
     assert q_ex == pytest.approx(c_arr / (2.0 * ZC), rel=1e-12)
     assert q_ex == pytest.approx(6.498531e-3, rel=1e-6)
 
+
+
+def test_the_nodes_psi_lam_is_the_subsonic_shape_at_b_lam():
+    # by hand for air at b_lam = 0.999: 0.999^(1/1.4) = 0.9992856, 0.999^(2/7) = 0.9997142,
+    # sqrt(1 - 0.9997142) = 0.0169061: psi = 0.9992856 * 0.0169061 = 0.0168940
+    k = build_constants(pneusim.System())
+    assert k.psi_lam == pytest.approx(0.0168940, rel=1e-5, abs=0.0)
+    # and it follows the gas and the valve (a monatomic gas, b_lam = 0.99: 0.0629601)
+    k = build_constants(pneusim.System().with_overrides({"gas.kappa": 5.0 / 3.0,
+                                                         "valve.b_lam": 0.99}))
+    assert k.psi_lam == pytest.approx(0.0629601, rel=1e-5, abs=0.0)
+    assert k.psi_lam == subsonic_factor(0.99, 5.0 / 3.0)
 
 
 def _brentq_node(c_arr, Zc, A_sup, A_ex, c_f, Ps, Ts, Pa, Ta, T_line, kappa, C1, C2, p_cr,
