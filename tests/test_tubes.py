@@ -232,7 +232,7 @@ def _junction_balance(j, c_l, c_r, n, L_t, D_t):
 def test_junction_flow_matches_brentq_in_every_regime_and_at_its_bounds():
     # random lines and wave differences, and roots placed a hair either side of Re_lam and
     # Re_turb (where the resistance's slope jumps and Newton's error bound changes): the
-    # flow to 1e-12 of the balance's root found by bisection to the last bits
+    # flow to 1e-12 of the balance's root found by brentq to the last bits
     rng = np.random.default_rng(11)
     cases = []
     for _ in range(400):
