@@ -90,7 +90,7 @@ def test_peak_pressures_are_the_time_series_maxima(three: analysis.Result) -> No
         assert pneusim.System().supply.Ps < max(r["P1_max_pa"], r["P2_max_pa"]) < 2e6
 
 
-@pytest.mark.parametrize("engine", ["compiled", "scipy"])
+@pytest.mark.parametrize("engine", ["compiled", pytest.param("scipy", marks=pytest.mark.slow)])
 def test_the_impact_speed_is_the_speed_just_before_the_stop(engine: str) -> None:
     r = pneusim.simulate(None, task(1), pneusim.SolverOptions(engine=engine, rtol=1e-6))
     ts = r.timeseries

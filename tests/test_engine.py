@@ -12,10 +12,10 @@ KEYS = ("extension_time_s", "retraction_time_s", "supply_air_kg")
 
 
 @pytest.mark.parametrize("bridging", [False, True])
-def test_compiled_engine_matches_the_reference_path_within_half_a_percent(bridging):
-    task = pneusim.reference_task(bridging)
-    ref = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(engine="scipy"))
-    fast = pneusim.simulate(scenario=task, options=pneusim.SolverOptions(engine="compiled"))
+def test_compiled_engine_matches_the_reference_path_within_half_a_percent(bridging,
+                                                                         reference_run):
+    ref = reference_run("scipy", bridging)
+    fast = reference_run("compiled", bridging)
     for key in KEYS:
         assert fast.summary[key] == pytest.approx(ref.summary[key], rel=5e-3), key
     # and the same time series columns on the same grid

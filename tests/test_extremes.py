@@ -112,15 +112,24 @@ def test_a_near_zero_dead_volume_runs_in_seconds_and_matches_the_closed_form(eng
     assert balance(r) < 1e-9
 
 
-def test_the_default_engine_runs_the_reference_task_with_near_zero_dead_volumes():
+NEAR_ZERO = {"cylinder.V01": 1e-8, "cylinder.V02": 1e-8}
+"""Dead volumes of 10 mm^3, a thousandth of the reference ones."""
+
+
+@pytest.mark.parametrize("engine,rtol", [
+    ("compiled", 1e-8),
+    # scipy's Radau takes 15-20 s for this task: the independent check is in the slow part
+    pytest.param("scipy", 1e-6, marks=pytest.mark.slow)])
+def test_the_default_engine_runs_the_reference_task_with_near_zero_dead_volumes(engine, rtol):
     # Once failed at 0.142 s ("a chamber pressure fell to zero or below") where scipy ran.
-    over = {"cylinder.V01": 1e-8, "cylinder.V02": 1e-8}
-    fast = pneusim.simulate(pneusim.System().with_overrides(over)).summary
-    ref = pneusim.simulate(pneusim.System().with_overrides(over),
-                           options=pneusim.SolverOptions(engine="scipy")).summary
+    # The default run agrees with scipy's and with a run at rtol 1e-8 within 3e-6.
+    system = pneusim.System().with_overrides(NEAR_ZERO)
+    fast = pneusim.simulate(system).summary
+    ref = pneusim.simulate(system, options=pneusim.SolverOptions(engine=engine,
+                                                                 rtol=rtol)).summary
     assert fast["completed"] and ref["completed"]
     for key in ("extension_time_s", "retraction_time_s", "supply_air_kg"):
-        assert fast[key] == pytest.approx(ref[key], rel=2e-3), key
+        assert fast[key] == pytest.approx(ref[key], rel=2e-5), key
 
 
 @pytest.mark.parametrize("scheme", ["trbdf2", "esdirk3", "esdirk4"])

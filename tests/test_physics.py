@@ -38,10 +38,16 @@ def run(system, steps, initial=None, locked=False, engine="scipy", **opt):
     return pneusim.simulate(system, scen, opts(engine, **opt))
 
 
-@pytest.fixture(scope="module", params=[(m, e) for m in ("thermal", "isothermal")
-                                        for e in ENGINES], ids=lambda p: "-".join(p))
-def bridging_run(request):
+@pytest.fixture(scope="module", params=[
+    ("thermal", "scipy"),
+    # scipy's Radau takes 10-15 s for this cycle with its tubes; one model is enough for the
+    # default run, the other is in the slow part.
+    pytest.param(("isothermal", "scipy"), marks=pytest.mark.slow),
+    ("thermal", "compiled"), ("isothermal", "compiled")], ids=lambda p: "-".join(p))
+def bridging_run(request, reference_run):
     model, engine = request.param
+    if model == REF.chamber.model:
+        return reference_run(engine, True)
     system = REF.with_overrides({"chamber.model": model})
     return pneusim.simulate(system, pneusim.reference_task(True), opts(engine))
 
@@ -249,8 +255,9 @@ def test_polytropic_derivative_is_eq_2_term_by_term():
 
 # --- the hybrid solver ---------------------------------------------------------------
 
-def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes(engine):
-    r = pneusim.simulate(options=opts(engine))
+def test_reference_run_keeps_piston_within_stroke_and_volumes_above_dead_volumes(
+        engine, reference_run):
+    r = reference_run(engine)
     d = r.timeseries
     assert d.x.min() >= -0.1 and d.x.max() <= 0.1
     assert d.V1.min() >= 5e-6 and d.V2.min() >= 5e-6

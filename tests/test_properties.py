@@ -626,9 +626,17 @@ def test_compiled_runs_finish_or_fail_cleanly_and_obey_the_laws(worker, case):
     assert_clean(case, worker.run(case))
 
 
-@settings(CI, max_examples=20, phases=NO_SHRINK)
+@settings(CI, max_examples=6, phases=NO_SHRINK)
 @given(case=cases("scipy"))
 def test_scipy_runs_finish_or_fail_cleanly_and_obey_the_laws(worker, case):
+    # scipy's runs with tubes take a second or more each: six here, thirty in the slow part
+    assert_clean(case, worker.run(case))
+
+
+@pytest.mark.slow
+@settings(CI, max_examples=30, phases=NO_SHRINK)
+@given(case=cases("scipy"))
+def test_more_scipy_runs_finish_or_fail_cleanly_and_obey_the_laws(worker, case):
     assert_clean(case, worker.run(case))
 
 
