@@ -99,12 +99,16 @@ def copy_rows(a, n, to):
 
 
 @compiled()
-def room_for_rows(rec, nrec, n):
-    """The record array with room for ``n`` rows after its first ``nrec`` (grown if not)."""
-    if nrec + n <= rec.shape[0]:
+def room_for_rows(rec, nrec, n_rows):
+    """The record array with room for ``n_rows`` rows in all, its first ``nrec`` kept.
+
+    ``n_rows`` is a count worked out by the caller, never a constant: numba would compile
+    this function once more for each constant it is called with.
+    """
+    if n_rows <= rec.shape[0]:
         return rec
     size = rec.shape[0]
-    while size < nrec + n:
+    while size < n_rows:
         size *= 2
     grown = np.empty((size, N_REC))
     copy_rows(rec, nrec, grown)
@@ -164,7 +168,7 @@ def record_to(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, r
 
     The one caller of the recorders that may grow the records, so that they borrow.
     """
-    rec = room_for_rows(rec, nrec, rows_due(t_b, dt_out, n_out))
+    rec = room_for_rows(rec, nrec, nrec + rows_due(t_b, dt_out, n_out))
     nrec, n_out = record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
                               rec, nrec, yp, dy, out, pv)
     return rec, nrec, n_out

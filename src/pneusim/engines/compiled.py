@@ -234,10 +234,12 @@ def wave_slopes(t, y, f, delta, k, d, ht, hw, hn, waves, yp, dy, out, wp, pv):
     assembly.difference_slopes(waves, wp, dt)
 
 
-SEND, RESTART = 0, 1
+SEND, RESTART = np.int64(0), np.int64(1)
 """What :func:`history_row` writes: a new row at a point of its own, or the slopes after
 the last row's time. (An accepted step's end stores the waves and slopes its checks found,
-:func:`~pneusim.engines.buffers.store_waves`.)"""
+:func:`~pneusim.engines.buffers.store_waves`.) numpy integers, which numba types as
+``int64``: Python ints would be typed as constants, and ``history_row`` compiled once for
+each."""
 
 
 @compiled(borrows=True)
@@ -337,7 +339,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     w_st = np.empty((n_st, nw))  # the waves sent at each stage
     if record_here:
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
-            rec = room_for_rows(rec, nrec, 1)
+            rec = room_for_rows(rec, nrec, nrec + 1)
             iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
         return OK, False, ht, hw, rec
     if command[0]:
@@ -612,7 +614,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     return status, hit, ht, hw, rec
 
 
-@compiled(entry=True)
+@compiled(entry=True, nogil=True)
 def set_commands(t, y, d, k, u, bridge, sv):
     """Compiled :func:`pneusim.model.assembly.set_commands`; the sensors' reading kept."""
     assembly.set_commands(t, y, d, k, u, bridge)
