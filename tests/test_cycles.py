@@ -82,6 +82,18 @@ def test_one_cycle_figures_are_those_of_a_run_of_one(three: analysis.Result) -> 
     assert one["cycle_supply_air_kg"] == one["supply_air_kg"]
 
 
+def test_the_time_series_is_built_when_first_asked_for_and_then_kept() -> None:
+    # simulate() reads the summary's peak pressures from the rows; the table is made once,
+    # on first use, from the same rows
+    r = pneusim.simulate(None, task(2), FAST)
+    assert r._timeseries is None
+    ts = r.timeseries
+    assert r.timeseries is ts
+    pd.testing.assert_frame_equal(ts, pneusim.model.layout.timeseries(r.rows))
+    again = analysis.summarise(r.system, r.scenario, r.steps, r.y0, r.y_end, ts)
+    assert again == r.summary
+
+
 def test_peak_pressures_are_the_time_series_maxima(three: analysis.Result) -> None:
     ts = three.timeseries
     for r in three.summary["per_cycle"]:

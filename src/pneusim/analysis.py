@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -66,7 +66,8 @@ class Result:
     system: System
     scenario: Scenario
     options: SolverOptions
-    timeseries: pd.DataFrame
+    rows: layout.Rows = field(repr=False)
+    """The recorded rows (times, states, outputs) the time series is read from."""
     steps: list[StepRecord]
     summary: dict[str, Any]
     y0: np.ndarray = field(repr=False)
@@ -77,6 +78,20 @@ class Result:
     """Right-hand-side evaluations by the integrator, those of its Jacobians included."""
     samples: pd.DataFrame | None = None
     """The controllers' samples (columns :data:`SAMPLE_COLUMNS`), None without one."""
+    _timeseries: pd.DataFrame | None = field(default=None, init=False, repr=False,
+                                             compare=False)
+
+    @property
+    def timeseries(self) -> pd.DataFrame:
+        """The time series (columns :data:`~pneusim.model.layout.COLUMNS`).
+
+        Built from :attr:`rows` when first asked for (a millisecond for a few thousand
+        rows, as much as the run itself for a short one), then kept: a study that reads only
+        the summary does not pay for it.
+        """
+        if self._timeseries is None:
+            self._timeseries = layout.timeseries(self.rows)
+        return self._timeseries
 
 
 def simulate(system: System | None = None, scenario: Scenario | None = None,
@@ -94,11 +109,11 @@ def simulate(system: System | None = None, scenario: Scenario | None = None,
     options = SolverOptions() if options is None else options
     check_rows(scenario, options)
     run = integrate(system, scenario, options, progress=progress)
-    df = layout.timeseries(run.rows)
-    summary = summarise(system, scenario, run.steps, run.y0, run.y, df)
+    summary = summarise(system, scenario, run.steps, run.y0, run.y,
+                        layout.columns(run.rows, ("cycle", "P1", "P2")))
     samples = pd.DataFrame(run.samples, columns=list(SAMPLE_COLUMNS)) if run.samples else None
-    return Result(system, scenario, options, df, run.steps, summary, run.y0, run.y.copy(),
-                  run.n_steps, run.n_events, run.n_fev, samples)
+    return Result(system, scenario, options, run.rows, run.steps, summary, run.y0,
+                  run.y.copy(), run.n_steps, run.n_events, run.n_fev, samples)
 
 
 def tracking(result: Result, target: float, band: float = 0.5e-3,
@@ -297,7 +312,7 @@ CYCLE_COLUMNS: dict[str, tuple[str, str]] = {
 
 
 def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: np.ndarray,
-              y_end: np.ndarray, series: pd.DataFrame | None = None) -> dict[str, Any]:
+              y_end: np.ndarray, series: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The run's figures: stroke and cycle times, supply air (kg, normal litres), exergy.
 
     The run's totals (``supply_air_kg``, ``duration_s``, ...) cover every cycle; the
@@ -306,17 +321,18 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
     ``per_cycle`` (:data:`CYCLE_COLUMNS`) has every cycle's. ``completed`` is False when a
     step of any cycle ended by its timeout or a stroke was not performed;
     ``incomplete_reasons`` then says why, and the times are None. ``series`` (the time
-    series) gives each cycle's peak pressures.
+    series, or any mapping of its columns ``cycle``, ``P1`` and ``P2`` to arrays) gives each
+    cycle's peak pressures.
     """
     R = system.gas.R
     n_cycles = steps[-1].cycle + 1
     per_cycle: list[dict[str, Any]] = []
     reasons: list[str] = []
     peaks: dict[int, tuple[float, float]] | None = None  # each cycle's highest pressures
-    if series is not None and len(series):
-        cycle = series["cycle"].to_numpy()
+    cycle = None if series is None else np.asarray(series["cycle"])
+    if cycle is not None and len(cycle):
         first = np.flatnonzero(np.diff(cycle, prepend=cycle[0] - 1))  # rows run in order
-        highest = [np.maximum.reduceat(series[p].to_numpy(), first) for p in ("P1", "P2")]
+        highest = [np.maximum.reduceat(np.asarray(series[p]), first) for p in ("P1", "P2")]
         peaks = {int(cycle[i]): (float(highest[0][j]), float(highest[1][j]))
                  for j, i in enumerate(first)}
     for c, recs in itertools.groupby(steps, key=lambda s: s.cycle):  # cycles run in order

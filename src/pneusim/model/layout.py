@@ -24,7 +24,7 @@ The time series of a result (:data:`COLUMNS`) is built from recorded rows of all
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -403,6 +403,11 @@ COLUMNS_READ: dict[str, Column] = {
 
 COLUMNS: dict[str, tuple[str, str]] = {n: (u, m) for n, (u, m, _) in COLUMNS_READ.items()}
 """Columns of :attr:`pneusim.Result.timeseries`: name -> (unit, meaning)."""
+
+
+def columns(rows: Rows, names: Iterable[str]) -> dict[str, np.ndarray]:
+    """Some columns of the time series (:data:`COLUMNS`), read from the rows as arrays."""
+    return {name: COLUMNS_READ[name][2](rows) for name in names}
 
 
 def timeseries(rows: Rows) -> pd.DataFrame:
