@@ -284,6 +284,7 @@ def test_a_failed_integration_names_the_time_and_the_state(engine):
         pneusim.simulate(options=opts(engine, max_steps=20))
 
 
+@pytest.mark.parametrize("engine", ["compiled", pytest.param("scipy", marks=pytest.mark.slow)])
 def test_a_vanishing_wide_tube_tends_to_no_tube(engine):
     # A tube of 10 mm bore (78.5 mm^2, far above the valve's 11.7 mm^2 effective area):
     # as L_t -> 0 the stroke tends to that of a valve mounted on the cylinder, the gap
