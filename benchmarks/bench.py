@@ -107,6 +107,7 @@ def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
     from pneusim.engines import integrate
     from pneusim.engines.compiled import J_HN
     from pneusim.model import assembly
+    from pneusim.model.constants import as_record
     from pneusim.model.layout import I_V, I_X, NO, NY
 
     @njit
@@ -126,7 +127,8 @@ def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
     task = pneusim.Scenario("mid-extension", (pneusim.Step("extend", valve=1.0,
                                                            duration=0.05),))
     run = integrate(system, task, pneusim.SolverOptions(), record=False)
-    args = (run.t, run.y.copy(), run.k, run.d, run.ht, run.hw, int(run.iv[J_HN]))
+    # the constants as the engine passes them: one record, by reference
+    args = (run.t, run.y.copy(), as_record(run.k), run.d, run.ht, run.hw, int(run.iv[J_HN]))
     costs = []
     for warm in (False, True) if run_has_tube(system) else (False,):
         loop(10, *args, warm)

@@ -122,3 +122,23 @@ def test_the_public_api_is_in_place():
         assert hasattr(pneusim, name), name
     from pneusim.batch import run_batch  # noqa: F401
     from pneusim.cli import main  # noqa: F401
+
+
+def test_the_constants_record_holds_every_constant_of_the_named_tuple():
+    # The compiled engine is given the constants as one record (by reference); every field
+    # must read there as it does from the named tuple the scipy engine is given.
+    from pneusim.model.constants import RECORD, as_record, build_constants
+
+    system = pneusim.System().with_overrides({
+        "valve.flow_model": "iso6358", "chamber.model": "polytropic",
+        "valve.C_table": [["0.5 mm", 0.0, 0.0], ["2 mm", "2.3 dm3/(s bar)", 0.4]]})
+    k = build_constants(system)
+    r = as_record(k)
+    assert r.dtype == RECORD and RECORD.isalignedstruct
+    assert set(RECORD.names) == set(k._fields)
+    for name, value in zip(k._fields, k, strict=True):
+        if isinstance(value, tuple):
+            assert tuple(r[name]) == value, name
+            assert any(value), name  # a table with entries, not only padding
+        else:
+            assert r[name] == value and type(r[name].item()) is type(value), name

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model import assembly, friction
+from ..model.constants import as_record
 from ..model.layout import (
     JACOBIAN_MODES,
     N_DYN,
@@ -649,6 +650,7 @@ class CompiledRun:
         self.t_expected = setup.scenario.longest_duration
         self.system = setup.system
         self.k = setup.k
+        self.kc = as_record(setup.k)  # what the compiled functions read
         self.record = record
         self.options = setup.options
         self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.fd_scale,
@@ -744,13 +746,13 @@ class CompiledRun:
 
     def command(self, u: float, bridge: int) -> None:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
-        self._call(set_commands, self.sv[S_T], self.y, self.d, self.k, u, bridge, self.sv)
+        self._call(set_commands, self.sv[S_T], self.y, self.d, self.kc, u, bridge, self.sv)
 
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
             _, _, self.ht, self.hw, self.rec = self._call(
-                integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
                 (-1, 0.0, 0.0, False), self.t, self.step_index, self.tol, self.scheme, True,
                 True, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
 
@@ -768,7 +770,7 @@ class CompiledRun:
                     int(self.iv[J_NEVENTS]))
             try:
                 status, hit, self.ht, self.hw, self.rec = self._call(
-                    integrate_span, self.k, self.y, self.d, self.sv, self.iv, self.ht,
+                    integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
                     self.record, False, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
                     first)

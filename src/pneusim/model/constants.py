@@ -19,6 +19,8 @@ import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from ..params import COMPONENTS, TABLE_ROWS, System
 from . import tubes
 from .orifice import flow_constants, leak_coefficient, subsonic_factor
@@ -118,6 +120,21 @@ def _fields() -> list[tuple[str, type]]:
 Constants = NamedTuple("Constants", _fields())  # type: ignore[misc]
 Constants.__doc__ = ("Every number the right-hand side needs, in SI units, built once from a "
                      "System (see the module's text).")
+
+
+_RECORD_KINDS = {float: np.float64, int: np.int64, bool: np.bool_}
+RECORD = np.dtype([(name, (np.float64, (TABLE_ROWS,)) if kind is tuple else _RECORD_KINDS[kind])
+                   for name, kind in _fields()], align=True)
+"""The fields of :class:`Constants` as a numpy record (tuples as arrays of ``TABLE_ROWS``)."""
+
+
+def as_record(k: Constants) -> np.void:
+    """``k`` as one numpy record, which compiled code is given by reference.
+
+    Read there field by field as the named tuple is (``k.NAME``), but passed to each
+    function as one pointer instead of a hundred values.
+    """
+    return np.array([tuple(k)], dtype=RECORD)[0]
 
 
 def _value(part_obj: Any, name: str, kind: type) -> Any:
