@@ -128,7 +128,7 @@ def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
                                                            duration=0.05),))
     run = integrate(system, task, pneusim.SolverOptions(), record=False)
     # the constants as the engine passes them: one record, by reference
-    args = (run.t, run.y.copy(), as_record(run.k), run.d, run.ht, run.hw, int(run.iv[J_HN]))
+    args = (run.t, run.y.copy(), as_record(run.k)[0], run.d, run.ht, run.hw, int(run.iv[J_HN]))
     costs = []
     for warm in (False, True) if run_has_tube(system) else (False,):
         loop(10, *args, warm)

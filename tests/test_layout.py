@@ -133,8 +133,9 @@ def test_the_constants_record_holds_every_constant_of_the_named_tuple():
         "valve.flow_model": "iso6358", "chamber.model": "polytropic",
         "valve.C_table": [["0.5 mm", 0.0, 0.0], ["2 mm", "2.3 dm3/(s bar)", 0.4]]})
     k = build_constants(system)
-    r = as_record(k)
-    assert r.dtype == RECORD and RECORD.isalignedstruct
+    kc = as_record(k)
+    assert kc.shape == (1,) and kc.dtype == RECORD and RECORD.isalignedstruct
+    r = kc[0]
     assert set(RECORD.names) == set(k._fields)
     for name, value in zip(k._fields, k, strict=True):
         if isinstance(value, tuple):

@@ -119,10 +119,12 @@ def compiled(*, entry: bool = False, borrows: bool = False,
     ``entry``: the function is called from Python (see :func:`will_compile`); the others
     are called only from compiled code, so numba makes them no wrappers for Python callers
     or for first-class use (``no_cpython_wrapper``, ``no_cfunc_wrapper``): a wrapper unboxes
-    every argument, the model's constants field by field, and made a quarter of the
-    first compile. ``borrows``: the function only reads and writes the arrays it is given
-    (it makes, keeps and returns none), so it is compiled without reference counting, as
-    the model's functions are (:func:`pneusim.model._jit.jitable`).
+    every argument, and made a quarter of the first compile when the model's constants were
+    a named tuple unboxed field by field (they are a record now,
+    :func:`pneusim.model.constants.as_record`). ``borrows``: the function only reads and
+    writes the arrays it is given (it makes, keeps and returns none), so it is compiled
+    without reference counting, as the model's functions are
+    (:func:`pneusim.model._jit.jitable`).
     """
     if borrows:
         options["_nrt"] = False
@@ -252,8 +254,8 @@ def entry_point(dispatcher: Any) -> Any:
     """The compiled function a dispatcher with one signature calls, or the dispatcher.
 
     A call of a dispatcher first works out the types of its arguments to choose what to
-    call, which for the engine's entry points (the model's constants alone are a tuple of
-    about a hundred fields) costs twice the call itself. A run whose arguments keep their
+    call, which for the engine's entry points (with some twenty arrays and tuples of
+    arrays) costs more than the call itself. A run whose arguments keep their
     types calls the dispatcher once, to have it checked and compiled or loaded, and the
     function it chose from then on. Kept per dispatcher and its count of signatures (a
     dispatcher's own list of them hashes every type, 0.1 ms). A plain function (numba

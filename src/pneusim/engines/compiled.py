@@ -267,9 +267,13 @@ def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, p
 
 
 @compiled(entry=True, nogil=True)
-def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows,
+def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows,
                    record_here, rec, carry, pause_at, y_fail, command):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
+
+    ``kc``: the model's constants as a one-record array
+    (:func:`pneusim.model.constants.as_record`); its record ``k = kc[0]`` is what every
+    function below reads, by reference.
 
     The condition ``cond = (signal, sign, threshold, level)`` is ``sign (s - threshold) >=
     0`` (``signal < 0``: none), found where it crosses zero and, for a ``level`` condition,
@@ -300,6 +304,7 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
     arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
     and the state where it failed.
     """
+    k = kc[0]
     t = sv[S_T]
     h = sv[S_H]
     t_last_event = sv[S_TLAST]
@@ -616,8 +621,12 @@ def integrate_span(k, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, reco
 
 
 @compiled(entry=True, nogil=True)
-def set_commands(t, y, d, k, u, bridge, sv):
-    """Compiled :func:`pneusim.model.assembly.set_commands`; the sensors' reading kept."""
+def set_commands(t, y, d, kc, u, bridge, sv):
+    """Compiled :func:`pneusim.model.assembly.set_commands`; the sensors' reading kept.
+
+    ``kc``: the constants' one-record array, as for :func:`integrate_span`.
+    """
+    k = kc[0]
     assembly.set_commands(t, y, d, k, u, bridge)
     keep_measurement(y, d, k, sv)
 
@@ -650,7 +659,7 @@ class CompiledRun:
         self.t_expected = setup.scenario.longest_duration
         self.system = setup.system
         self.k = setup.k
-        self.kc = as_record(setup.k)  # what the compiled functions read
+        self.kc = as_record(setup.k)  # what the compiled entry points are given
         self.record = record
         self.options = setup.options
         self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.fd_scale,

@@ -128,13 +128,15 @@ RECORD = np.dtype([(name, (np.float64, (TABLE_ROWS,)) if kind is tuple else _REC
 """The fields of :class:`Constants` as a numpy record (tuples as arrays of ``TABLE_ROWS``)."""
 
 
-def as_record(k: Constants) -> np.void:
-    """``k`` as one numpy record, which compiled code is given by reference.
+def as_record(k: Constants) -> np.ndarray:
+    """``k`` as an array of one numpy record (:data:`RECORD`), for compiled code.
 
-    Read there field by field as the named tuple is (``k.NAME``), but passed to each
-    function as one pointer instead of a hundred values.
+    The compiled entry points take the array (unboxed as fast as any array; a lone record
+    is unboxed through the buffer protocol, which spells out its hundred fields on every
+    call) and pass its record ``kc[0]`` on: read field by field as the named tuple is
+    (``k.NAME``), but passed to each function as one pointer instead of a hundred values.
     """
-    return np.array([tuple(k)], dtype=RECORD)[0]
+    return np.array([tuple(k)], dtype=RECORD)
 
 
 def _value(part_obj: Any, name: str, kind: type) -> Any:
