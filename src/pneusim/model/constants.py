@@ -9,6 +9,10 @@ where the model uses it; nothing here changes.
 Values are SI floats, integers where the parameter is an integer, and a parameter with
 choices is the index of its value among them (``chamber.model``: 0 thermal, 1 isothermal,
 2 polytropic, as :data:`pneusim.model.chambers.MODELS`).
+
+The scipy engine and all Python code read the named tuple; the compiled engine is given the
+same constants as one numpy record (:func:`as_record`), which its functions read by the same
+names and pass on by reference.
 """
 
 from __future__ import annotations
