@@ -111,7 +111,8 @@ def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
     from pneusim.model.layout import I_V, I_X, NO, NY
 
     @njit
-    def loop(n, t, y, k, d, ht, hw, hn, warm):
+    def loop(n, t, y, kc, d, ht, hw, hn, warm):
+        k = kc[0]  # as the engine's entry points read it
         dy = np.empty(NY)
         out = np.empty(NO)
         pv = np.full(2, np.nan)
@@ -127,8 +128,8 @@ def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
     task = pneusim.Scenario("mid-extension", (pneusim.Step("extend", valve=1.0,
                                                            duration=0.05),))
     run = integrate(system, task, pneusim.SolverOptions(), record=False)
-    # the constants as the engine passes them: one record, by reference
-    args = (run.t, run.y.copy(), as_record(run.k)[0], run.d, run.ht, run.hw, int(run.iv[J_HN]))
+    # the constants as the engine is given them: an array of one record
+    args = (run.t, run.y.copy(), as_record(run.k), run.d, run.ht, run.hw, int(run.iv[J_HN]))
     costs = []
     for warm in (False, True) if run_has_tube(system) else (False,):
         loop(10, *args, warm)
