@@ -9,6 +9,7 @@ samples under a short name (``module.function``), libm's and Python's beside the
 
     python scripts/profile_engine.py                     # reference task, rtol 1e-4, 1 m tubes
     python scripts/profile_engine.py --rtol 1e-6 --tube 0 --runs 400
+    python scripts/profile_engine.py --tube 0 --record   # with the output grid's rows
 
 Linux with ``perf`` only; the compile takes a minute or so.
 """
@@ -49,6 +50,8 @@ def main() -> None:
     ap.add_argument("--tube", type=float, default=1.0, help="tube.L_t, m (0: no tubes)")
     ap.add_argument("--runs", type=int, default=300)
     ap.add_argument("--top", type=int, default=25)
+    ap.add_argument("--record", action="store_true",
+                    help="keep the time series on the output grid (as simulate() does)")
     args = ap.parse_args()
     if shutil.which("perf") is None:
         sys.exit("profile_engine: perf is not installed")
@@ -81,7 +84,7 @@ def main() -> None:
     time.sleep(1.0)
     t0 = time.perf_counter()
     for _ in range(args.runs):
-        run = integrate(system, task, options, record=False)
+        run = integrate(system, task, options, record=args.record)
     per_run = (time.perf_counter() - t0) / args.runs
     perf.send_signal(2)
     perf.wait()
@@ -91,7 +94,8 @@ def main() -> None:
                      else "[unknown]" for line in script.splitlines() if line.strip())
     total = sum(counts.values())
     print(f"reference task, tube.L_t = {args.tube:g} m, rtol {args.rtol:g}: {per_run * 1e3:.2f} "
-          f"ms a run, {run.n_steps} steps, {run.n_fev} evaluations; {total} samples")
+          f"ms a run{', time series kept' if args.record else ''}, {run.n_steps} steps, "
+          f"{run.n_fev} evaluations; {total} samples")
     for name, n in counts.most_common(args.top):
         print(f"  {100 * n / total:5.1f} %  {name}")
     os.remove(map_path)

@@ -22,7 +22,7 @@ def _engine_compiled_once() -> None:
     """
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return
-    done = subprocess.run([sys.executable, "-c", "import pneusim; pneusim.simulate()"],
+    done = subprocess.run([sys.executable, "-c", "import pneusim; pneusim.simulate().timeseries"],
                           capture_output=True, text=True, timeout=1800)
     if done.returncode != 0:
         pytest.fail(f"the compiled engine could not be built:\n{done.stderr}")

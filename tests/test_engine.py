@@ -231,3 +231,48 @@ def test_a_chambers_error_weight_follows_its_pressure_in_its_present_volume():
     y1[layout.I_X] = 0.5 * c.L
     layout.tolerance_weights(y, y1, k, rtol, atol, wt)
     assert wt[layout.I_M2] == pytest.approx(a_m2 + rtol * abs(y[layout.I_M2]), rel=1e-12)
+
+
+@pytest.mark.parametrize("tube_length", [1.0, 0.0])
+def test_a_rows_outputs_are_those_the_model_evaluates_from_it_read_after_the_run(tube_length):
+    # the compiled engine records a row's time, states and arriving waves, and evaluates
+    # its outputs only when they are first read: they are what the model's own (Python)
+    # evaluation gives from the row, and a run whose series is never read skips them
+    import pickle
+
+    from pneusim.engines import integrate
+    from pneusim.model import assembly, layout
+
+    system = pneusim.System().with_overrides({"tube.L_t": tube_length})
+    run = integrate(system, pneusim.reference_task(True), pneusim.SolverOptions())
+    rows = run.rows
+    assert not rows.outputs_evaluated
+    held = rows.output(layout.O_P1).copy()  # read without evaluating
+    assert not rows.outputs_evaluated
+    out = rows.out
+    assert rows.outputs_evaluated and np.isfinite(out).all()
+    np.testing.assert_array_equal(out[:, layout.O_P1], held)
+    rec = run.rec[:len(rows.t)]
+    dy = np.empty(layout.NY)
+    expected = np.empty(layout.NO)
+    picks = np.linspace(0, len(rows.t) - 1, 40).astype(int)
+    for r in picks:
+        w = rec[r, layout.REC_W:layout.REC_W + 4]
+        assembly.evaluate_with_waves(rows.t[r], rows.y[r].copy(), run.k, rows.d[r].copy(),
+                                     *w, dy, expected, *rec[r, layout.REC_PV:layout.REC_PV + 2])
+        np.testing.assert_allclose(out[r], expected, rtol=1e-12, atol=1e-15)
+    if tube_length == 0.0:
+        assert not rec[:, layout.REC_W:layout.REC_W + 4].any()
+    # pickled, the rows carry their outputs, not the evaluation
+    again = pickle.loads(pickle.dumps(rows))
+    assert again.outputs_evaluated
+    np.testing.assert_array_equal(again.out, out)
+
+
+def test_simulate_leaves_the_outputs_unevaluated_until_the_series_is_read():
+    res = pneusim.simulate()
+    assert not res.rows.outputs_evaluated
+    summary = dict(res.summary)
+    series = res.timeseries
+    assert res.rows.outputs_evaluated and res.summary == summary
+    assert np.isfinite(series["mdot_sup1"]).all() and series["mdot_sup1"].max() > 0.0

@@ -20,8 +20,10 @@ from ..model.layout import (
     NY,
     REC_D,
     REC_O,
+    REC_PV,
     REC_STEP,
     REC_T,
+    REC_W,
     REC_Y,
     keep_chambers_between,
 )
@@ -122,29 +124,61 @@ def rows_due(t_b, dt_out, n_out):
 
 
 @compiled(borrows=True)
-def record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv):
+def record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv):
     """Write one row into the record array ``rec`` at ``nrec``; returns ``nrec + 1``.
 
-    The tubes' nodes start from ``pv``, which is only read: a row leaves the integrator's
-    path as it is. Room is made first (:func:`room_for_rows`). A row holds the time, the
-    state, the outputs, the discrete state and the step (the columns
-    :data:`~pneusim.model.layout.REC_T` on).
+    Room is made first (:func:`room_for_rows`). A row holds the time, the state, the
+    chambers' states among the outputs (:func:`~pneusim.model.assembly.held_outputs`), the
+    discrete state, the step and the waves arriving at the tubes' ends (the columns
+    :data:`~pneusim.model.layout.REC_T` on), with ``pv``, the pressures its tubes' nodes
+    are to be solved from: what its other outputs are evaluated from when they are read
+    (:func:`fill_outputs`). Nothing else is evaluated here.
     """
-    assembly.evaluate_from(t, y, k, d, ht, hw, hn, dy, out, pv[0], pv[1])
     rec[nrec, REC_T] = t
     for i in range(NY):
         rec[nrec, REC_Y + i] = y[i]
-    for i in range(NO):
-        rec[nrec, REC_O + i] = out[i]
+    assembly.held_outputs(y, k, rec, nrec, REC_O)
     for i in range(ND):
         rec[nrec, REC_D + i] = d[i]
     rec[nrec, REC_STEP] = step
+    c1v, c1c, c2v, c2c = assembly.arriving_waves(t, k, ht, hw, hn)
+    rec[nrec, REC_W] = c1v
+    rec[nrec, REC_W + 1] = c1c
+    rec[nrec, REC_W + 2] = c2v
+    rec[nrec, REC_W + 3] = c2c
+    rec[nrec, REC_PV] = pv[0]
+    rec[nrec, REC_PV + 1] = pv[1]
     return nrec + 1
+
+
+@compiled()
+def fill_outputs(rec, nrec, k):
+    """Evaluate the outputs of the rows ``rec[:nrec]`` from what :func:`record` kept.
+
+    Each row is evaluated at its time, state, discrete state and arriving waves, its tubes'
+    nodes solved from the pressures it kept
+    (:func:`pneusim.model.assembly.evaluate_with_waves`): the outputs an evaluation while
+    the run recorded it would have given, to the last bit.
+    """
+    y = np.empty(NY)
+    d = np.empty(ND)
+    dy = np.empty(NY)
+    out = np.empty(NO)
+    for r in range(nrec):
+        for i in range(NY):
+            y[i] = rec[r, REC_Y + i]
+        for i in range(ND):
+            d[i] = rec[r, REC_D + i]
+        assembly.evaluate_with_waves(rec[r, REC_T], y, k, d, rec[r, REC_W], rec[r, REC_W + 1],
+                                     rec[r, REC_W + 2], rec[r, REC_W + 3], dy, out,
+                                     rec[r, REC_PV], rec[r, REC_PV + 1])
+        for i in range(NO):
+            rec[r, REC_O + i] = out[i]
 
 
 @compiled(borrows=True)
 def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec, nrec,
-                yp, dy, out, pv):
+                yp, pv):
     """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite).
 
     Room for :func:`rows_due` rows is made first (:func:`record_to`). Returns
@@ -156,19 +190,19 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
             s = (tg - t) / h
             hermite(s, h, y, f0, y1, f1, yp)
             keep_chambers_between(s, y, y1, yp)
-            nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
+            nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, pv)
         n_out += 1
     return nrec, n_out
 
 
 @compiled()
 def record_to(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec, nrec,
-              yp, dy, out, pv):
+              yp, pv):
     """:func:`record_span` with room made for its rows first; ``(rec, nrec, n_out)``.
 
     The one caller of the recorders that may grow the records, so that they borrow.
     """
     rec = room_for_rows(rec, nrec, nrec + rows_due(t_b, dt_out, n_out))
     nrec, n_out = record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
-                              rec, nrec, yp, dy, out, pv)
+                              rec, nrec, yp, pv)
     return rec, nrec, n_out

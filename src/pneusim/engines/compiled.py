@@ -50,6 +50,7 @@ from ..model.layout import (
 from ..model.tubes import HISTORY_BLOCKS, history_misfit
 from . import esdirk, rules
 from .buffers import (
+    fill_outputs,
     record,
     record_to,
     restart_waves,
@@ -297,8 +298,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     arrays made).
 
     ``record_here``: record the present point (when rows are kept and it is not recorded
-    already) and return, integrating nothing. The one entry point does both, so that the
-    model is compiled once, not once more for a recorder of its own.
+    already) and return, integrating nothing. A row is recorded without evaluating the
+    model: its outputs are evaluated after the run, when first read (:func:`rows_of`).
 
     Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
     arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
@@ -346,7 +347,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     if record_here:
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
             rec = room_for_rows(rec, nrec, nrec + 1)
-            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, dy, out, pv)
+            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
         return OK, False, ht, hw, rec
     if command[0]:
         assembly.set_commands(t, y, d, k, command[1], command[2])
@@ -546,7 +547,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     break
                 if record_rows and n_out * dt_out <= te:
                     rec, nrec, n_out = record_to(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                               dt_out, n_out, rec, nrec, yp, dy, out, pv)
+                                               dt_out, n_out, rec, nrec, yp, pv)
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
@@ -569,7 +570,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
             if record_rows and n_out * dt_out <= t1:
                 rec, nrec, n_out = record_to(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                             dt_out, n_out, rec, nrec, yp, dy, out, pv)
+                                             dt_out, n_out, rec, nrec, yp, pv)
             if k.has_tube:
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
@@ -647,6 +648,34 @@ def record_capacity(setup: RunSetup) -> int:
     return int(min(max(due, ROWS_AT_START[0]), ROWS_AT_START[1]))
 
 
+@compiled(entry=True, nogil=True)
+def evaluate_rows(kc, rec, nrec):
+    """Evaluate the outputs of the recorded rows ``rec[:nrec]`` in place.
+
+    ``kc``: the constants' one-record array, as for :func:`integrate_span`. Called when a
+    run's outputs are first read (:attr:`pneusim.model.layout.Rows.out`), not by the run.
+    """
+    fill_outputs(rec, nrec, kc[0])
+
+
+def rows_of(rec: np.ndarray, nrec: int, k: Any, steps_per_cycle: int) -> Rows:
+    """The run's rows from its record array: the first ``nrec``, outputs evaluated on read.
+
+    Room left to grow of more than a quarter of the rows is given back (a copy).
+    """
+    room = rec.shape[0]
+    rec = rec[:nrec]
+    if room > nrec + nrec // 4:
+        rec = rec.copy()
+    kc = as_record(k)
+
+    def fill() -> None:
+        ready(evaluate_rows)  # says so if it compiles (once, after an install)
+        evaluate_rows(kc, rec, nrec)
+
+    return Rows.from_records(rec, k, steps_per_cycle, fill)
+
+
 class CompiledRun:
     """A run on the compiled engine, shaped like the scipy engine's for the analysis."""
 
@@ -679,11 +708,8 @@ class CompiledRun:
         """
         with Guard(self.options.max_seconds, self.cancel) as self.guard:
             recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
-        nrec = int(self.iv[J_NREC])
-        rec = self.rec[:nrec]
-        if self.rec.shape[0] > nrec + nrec // 4:  # the rows only: not the room left to grow
-            rec = rec.copy()
-        self.rows = Rows.from_records(rec, self.k, len(self.setup.scenario.steps))
+        self.rows = rows_of(self.rec, int(self.iv[J_NREC]), self.k,
+                            len(self.setup.scenario.steps))
         self.n_steps = int(self.iv[J_NSTEPS])
         self.n_events = int(self.iv[J_NEVENTS])
         self.n_fev = int(self.iv[J_NFEV])

@@ -141,6 +141,22 @@ def chamber_states(y: np.ndarray, k: Constants) -> tuple[float, float, float, fl
 
 
 @jitable
+def held_outputs(y: np.ndarray, k: Constants, row: np.ndarray, r: int, col: int) -> None:
+    """Write the chambers' states (:func:`chamber_states`) into a record's row.
+
+    ``row[r, col + O_*]`` for the outputs :data:`~pneusim.model.layout.O_HELD`: what a
+    recorded row holds of its outputs before the rest are evaluated.
+    """
+    P1, T1, P2, T2, V1, V2 = chamber_states(y, k)
+    row[r, col + O_V1] = V1
+    row[r, col + O_V2] = V2
+    row[r, col + O_P1] = P1
+    row[r, col + O_T1] = T1
+    row[r, col + O_P2] = P2
+    row[r, col + O_T2] = T2
+
+
+@jitable
 def initial_state(y: np.ndarray, k: Constants, P1: float, T1: float, P2: float,
                   T2: float) -> None:
     """Set the chamber states of ``y`` from pressures and temperatures.
@@ -282,6 +298,36 @@ def evaluate_from(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.n
     fewer; NaN starts from the arriving wave, as :func:`evaluate` does. Either way each node
     is solved to ``1e-13`` of its pressure (:func:`~pneusim.model.tubes.valve_end_node`).
     """
+    c1v, c1c, c2v, c2c = arriving_waves(t, k, ht, hw, hn)
+    evaluate_with_waves(t, y, k, d, c1v, c1c, c2v, c2c, dy, out, pv1_start, pv2_start)
+
+
+@jitable
+def arriving_waves(t: float, k: Constants, ht: np.ndarray, hw: np.ndarray,
+                   hn: int) -> tuple[float, float, float, float]:
+    """The waves arriving at the tubes' ends at time ``t``, Pa (zeros without tubes).
+
+    ``(c1v, c1c, c2v, c2c)``: at tube 1's valve and chamber ends, then tube 2's; each was
+    sent by the segment end across one segment's delay ``tau`` earlier (eq. 3, the history
+    ``ht[:hn]``, ``hw[:hn]``).
+    """
+    if not k.has_tube:
+        return 0.0, 0.0, 0.0, 0.0
+    N = k.n_seg
+    br = tubes.wave_bracket(ht, hn, t - k.tau)  # one search for the four waves
+    return (tubes.wave_in(hw, br, N), tubes.wave_in(hw, br, N - 1),
+            tubes.wave_in(hw, br, 3 * N), tubes.wave_in(hw, br, 3 * N - 1))
+
+
+@jitable
+def evaluate_with_waves(t: float, y: np.ndarray, k: Constants, d: np.ndarray, c1v: float,
+                        c1c: float, c2v: float, c2c: float, dy: np.ndarray, out: np.ndarray,
+                        pv1_start: float, pv2_start: float) -> None:
+    """:func:`evaluate_from` given the waves arriving at the tubes' ends (:func:`arriving_waves`).
+
+    What a recorded row's outputs are evaluated from, after the run, when the history that
+    held the waves is gone.
+    """
     x, v, x_s, v_s = y[I_X], y[I_V], y[I_XS], y[I_VS]
     P1, T1, P2, T2, V1, V2 = chamber_states(y, k)
     A_s1, A_e1, A_s2, A_e2 = valve_areas(x_s, k)
@@ -293,13 +339,6 @@ def evaluate_from(t: float, y: np.ndarray, k: Constants, d: np.ndarray, ht: np.n
     m_in1 = H_in1 = m_out1 = 0.0
     m_in2 = H_in2 = m_out2 = 0.0
     if k.has_tube:
-        N = k.n_seg
-        tq = t - k.tau
-        br = tubes.wave_bracket(ht, hn, tq)  # one search for the four waves
-        c1v = tubes.wave_in(hw, br, N)
-        c1c = tubes.wave_in(hw, br, N - 1)
-        c2v = tubes.wave_in(hw, br, 3 * N)
-        c2c = tubes.wave_in(hw, br, 3 * N - 1)
         q1 = tubes.chamber_end_flow(c1c, P1, k.Zc)
         q2 = tubes.chamber_end_flow(c2c, P2, k.Zc)
         # A closed cushion: air leaves only through its needle (it enters by the check valve).

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -124,15 +124,27 @@ NO = len(OUTPUTS)
  O_FNET, O_V1, O_V2, O_P1, O_T1, O_P2, O_T2, O_TV1, O_TV2, O_TC1, O_TC2, O_PC1,
  O_PC2) = range(NO)
 
+O_HELD = (O_V1, O_V2, O_P1, O_T1, O_P2, O_T2)
+"""The outputs a row of the compiled engine holds from the start: the chambers' states,
+read off the state (:func:`pneusim.model.assembly.chamber_states`). The others are
+evaluated from the row when first read (:attr:`Rows.out`)."""
+
 REC_T = 0
 REC_Y = 1
 REC_O = REC_Y + NY
 REC_D = REC_O + NO
 REC_STEP = REC_D + ND
-N_REC = REC_STEP + 1
+REC_W = REC_STEP + 1
+REC_PV = REC_W + 4
+N_REC = REC_PV + 2
 """A recorded row of the compiled engine, one array: the time, the state, the outputs, the
-discrete state and the step count (a float, exact for any count a run reaches), from these
-columns on (:meth:`Rows.from_records`)."""
+discrete state, the step count (a float, exact for any count a run reaches), the four
+waves arriving at the tubes' ends (:func:`pneusim.model.assembly.arriving_waves`) and the
+pressures the tubes' valve-end nodes were to be solved from (the integrator's last), from
+these columns on (:meth:`Rows.from_records`). Of the outputs, only :data:`O_HELD` are
+written as the row is recorded; the rest when they are first read, evaluated from the
+row's time, states, waves and node starts: the same figures, to the last bit, as an
+evaluation while recording."""
 
 SIGNALS = ("x", "v", "speed", "P1", "P2", "dP", "x_s")
 """The signals a step's condition can read (see :mod:`pneusim.scenario`), in order."""
@@ -299,31 +311,69 @@ def bridge_air(y: np.ndarray) -> float:
 
 # --- the time series -----------------------------------------------------------------
 
-class Rows(NamedTuple):
-    """Recorded rows of a run: times, states, outputs, discrete states, step counts."""
+class Rows:
+    """Recorded rows of a run: times, states, outputs, discrete states, step counts.
 
-    t: np.ndarray
-    y: np.ndarray
-    out: np.ndarray
-    d: np.ndarray
-    step: np.ndarray
-    """Steps begun before the row's, over every cycle: ``cycle * steps_per_cycle + step``."""
-    k: Any
-    """The run's constants (:class:`pneusim.model.constants.Constants`)."""
-    steps_per_cycle: int = 1
+    ``step``: the steps begun before each row's, over every cycle (``cycle *
+    steps_per_cycle + step``); ``k``: the run's constants
+    (:class:`pneusim.model.constants.Constants`). The outputs (:attr:`out`) of the compiled
+    engine's rows are evaluated when first read, all rows at once (``fill``), not as the
+    run records them: a run whose time series is never read (a batch's, a study's) skips
+    that work. :meth:`output` reads the columns of :data:`O_HELD` without it.
+    """
+
+    __slots__ = ("t", "y", "_out", "d", "step", "k", "steps_per_cycle", "_fill")
+
+    def __init__(self, t: np.ndarray, y: np.ndarray, out: np.ndarray, d: np.ndarray,
+                 step: np.ndarray, k: Any, steps_per_cycle: int = 1,
+                 fill: Callable[[], None] | None = None) -> None:
+        self.t = t
+        self.y = y
+        self._out = out
+        self.d = d
+        self.step = step
+        self.k = k
+        self.steps_per_cycle = steps_per_cycle
+        self._fill = fill
+
+    @property
+    def out(self) -> np.ndarray:
+        """The outputs of every row (columns ``O_*``, :data:`OUTPUTS`)."""
+        if self._fill is not None:
+            self._fill()  # writes into the array self._out views
+            self._fill = None
+        return self._out
+
+    @property
+    def outputs_evaluated(self) -> bool:
+        """Whether every output column holds its values (after :attr:`out` was read)."""
+        return self._fill is None
+
+    def __reduce__(self) -> tuple[type[Rows], tuple[Any, ...]]:
+        """Pickled with every output evaluated: the evaluation does not travel."""
+        return (Rows, (self.t, self.y, self.out, self.d, self.step, self.k,
+                       self.steps_per_cycle))
+
+    def output(self, i: int) -> np.ndarray:
+        """Output column ``i`` of every row; one of :data:`O_HELD` without evaluating."""
+        return self._out[:, i] if i in O_HELD else self.out[:, i]
 
     @classmethod
-    def from_records(cls, rec: np.ndarray, k: Any, steps_per_cycle: int = 1) -> Rows:
-        """The rows of a record array (one row per record, columns from :data:`REC_T`)."""
+    def from_records(cls, rec: np.ndarray, k: Any, steps_per_cycle: int = 1,
+                     fill: Callable[[], None] | None = None) -> Rows:
+        """The rows of a record array (one row per record, columns from :data:`REC_T`).
+
+        ``fill``: what writes the outputs not held (:data:`O_HELD`) into ``rec``.
+        """
         return cls(rec[:, REC_T], rec[:, REC_Y:REC_O], rec[:, REC_O:REC_D],
                    rec[:, REC_D:REC_STEP], rec[:, REC_STEP].astype(np.int64), k,
-                   steps_per_cycle)
+                   steps_per_cycle, fill)
 
 
 def _tube_air(r: Rows, tube: int) -> np.ndarray:
     """Air held in tube 1 or 2: its content at rest at the start plus what entered since."""
     k = r.k
-    P0 = r.out[0, O_P1 if tube == 1 else O_P2]
+    P0 = r.output(O_P1 if tube == 1 else O_P2)[0]
     at_rest = tubes.line_content(P0, k.A_t, k.L_t, k.c_w) if k.has_tube else 0.0
     sup, ex, inn = ((I_MSUP1, I_MEX1, I_MIN1) if tube == 1 else (I_MSUP2, I_MEX2, I_MIN2))
     return at_rest + (r.y[:, sup] - r.y[:, ex]) - r.y[:, inn]
@@ -338,33 +388,33 @@ COLUMNS_READ: dict[str, Column] = {
     "x_s": ("m", "spool position, positive connects supply to chamber 1",
             lambda r: r.y[:, I_XS]),
     "v_s": ("m/s", "spool velocity", lambda r: r.y[:, I_VS]),
-    "P1": ("Pa", "chamber 1 (cap side) pressure, absolute", lambda r: r.out[:, O_P1]),
-    "P2": ("Pa", "chamber 2 (rod side) pressure, absolute", lambda r: r.out[:, O_P2]),
-    "T1": ("K", "chamber 1 gas temperature", lambda r: r.out[:, O_T1]),
-    "T2": ("K", "chamber 2 gas temperature", lambda r: r.out[:, O_T2]),
+    "P1": ("Pa", "chamber 1 (cap side) pressure, absolute", lambda r: r.output(O_P1)),
+    "P2": ("Pa", "chamber 2 (rod side) pressure, absolute", lambda r: r.output(O_P2)),
+    "T1": ("K", "chamber 1 gas temperature", lambda r: r.output(O_T1)),
+    "T2": ("K", "chamber 2 gas temperature", lambda r: r.output(O_T2)),
     "m1": ("kg", "air in chamber 1 (P1 V1 / (R T1))", lambda r: r.y[:, I_M1]),
     "m2": ("kg", "air in chamber 2 (P2 V2 / (R T2))", lambda r: r.y[:, I_M2]),
-    "V1": ("m^3", "chamber 1 volume", lambda r: r.out[:, O_V1]),
-    "V2": ("m^3", "chamber 2 volume", lambda r: r.out[:, O_V2]),
-    "p_v1": ("Pa", "pressure at the valve end of tube 1", lambda r: r.out[:, O_PV1]),
-    "p_v2": ("Pa", "pressure at the valve end of tube 2", lambda r: r.out[:, O_PV2]),
+    "V1": ("m^3", "chamber 1 volume", lambda r: r.output(O_V1)),
+    "V2": ("m^3", "chamber 2 volume", lambda r: r.output(O_V2)),
+    "p_v1": ("Pa", "pressure at the valve end of tube 1", lambda r: r.output(O_PV1)),
+    "p_v2": ("Pa", "pressure at the valve end of tube 2", lambda r: r.output(O_PV2)),
     "u": ("-", "5/3 valve command, [-1, 1]", lambda r: r.d[:, D_U]),
     "bridge": ("-", "bridge command, 1 open, 0 closed", lambda r: r.d[:, D_BCMD]),
-    "b": ("-", "bridge opening, [0, 1]", lambda r: r.out[:, O_B]),
+    "b": ("-", "bridge opening, [0, 1]", lambda r: r.output(O_B)),
     "mdot_sup1": ("kg/s", "flow from the supply through chamber 1's supply edge",
-                  lambda r: r.out[:, O_QSUP1]),
+                  lambda r: r.output(O_QSUP1)),
     "mdot_ex1": ("kg/s", "flow to the exhaust through chamber 1's exhaust edge",
-                 lambda r: r.out[:, O_QEX1]),
+                 lambda r: r.output(O_QEX1)),
     "mdot_sup2": ("kg/s", "flow from the supply through chamber 2's supply edge",
-                  lambda r: r.out[:, O_QSUP2]),
+                  lambda r: r.output(O_QSUP2)),
     "mdot_ex2": ("kg/s", "flow to the exhaust through chamber 2's exhaust edge",
-                 lambda r: r.out[:, O_QEX2]),
+                 lambda r: r.output(O_QEX2)),
     "mdot_in1": ("kg/s", "flow delivered into chamber 1 by tube 1 (or the valve)",
-                 lambda r: r.out[:, O_QIN1]),
+                 lambda r: r.output(O_QIN1)),
     "mdot_in2": ("kg/s", "flow delivered into chamber 2 by tube 2 (or the valve)",
-                 lambda r: r.out[:, O_QIN2]),
+                 lambda r: r.output(O_QIN2)),
     "mdot_br": ("kg/s", "flow through the bridge, chamber 1 to chamber 2",
-                lambda r: r.out[:, O_QBR]),
+                lambda r: r.output(O_QBR)),
     "m_sup": ("kg", "cumulative supply air (both supply edges, net)",
               lambda r: r.y[:, I_MSUP1] + r.y[:, I_MSUP2]),
     "m_ex": ("kg", "cumulative exhaust air (both exhaust edges, net)",
@@ -380,19 +430,19 @@ COLUMNS_READ: dict[str, Column] = {
     "m_t1": ("kg", "air held in tube 1", lambda r: _tube_air(r, 1)),
     "m_t2": ("kg", "air held in tube 2", lambda r: _tube_air(r, 2)),
     "F_f": ("N", "piston friction force (Coulomb and stiction; opposes positive motion)",
-            lambda r: r.out[:, O_FF]),
+            lambda r: r.output(O_FF)),
     "T_v1": ("K", "temperature of chamber 1's air at the valve (leaving tube 1)",
-             lambda r: r.out[:, O_TV1]),
+             lambda r: r.output(O_TV1)),
     "T_v2": ("K", "temperature of chamber 2's air at the valve (leaving tube 2)",
-             lambda r: r.out[:, O_TV2]),
+             lambda r: r.output(O_TV2)),
     "T_c1": ("K", "temperature of the air delivered into chamber 1 by its tube (or the valve)",
-             lambda r: r.out[:, O_TC1]),
+             lambda r: r.output(O_TC1)),
     "T_c2": ("K", "temperature of the air delivered into chamber 2 by its tube (or the valve)",
-             lambda r: r.out[:, O_TC2]),
+             lambda r: r.output(O_TC2)),
     "p_c1": ("Pa", "pressure at chamber 1's port: behind a closed cushion, else P1",
-             lambda r: r.out[:, O_PC1]),
+             lambda r: r.output(O_PC1)),
     "p_c2": ("Pa", "pressure at chamber 2's port: behind a closed cushion, else P2",
-             lambda r: r.out[:, O_PC2]),
+             lambda r: r.output(O_PC2)),
     "E_stop": ("J", "kinetic energy lost where an event zeroed the piston's speed (end stops, "
                "sticking), cumulative", lambda r: r.d[:, D_EKIN]),
     "step": ("-", "index of the scenario step within its cycle",
