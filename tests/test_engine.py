@@ -122,10 +122,11 @@ def test_a_plain_function_is_its_own_entry_point():
     assert entry_point(f) is f
 
 
-def test_the_records_start_with_room_for_the_longest_run_within_bounds():
+def test_the_records_start_with_room_for_the_longest_run_within_bounds(monkeypatch):
     from pneusim.engines import compiled, integrate
     from pneusim.engines.setup import set_up
 
+    monkeypatch.setattr(compiled, "ROWS_SEEN", {})  # no task run before in this process
     opt = pneusim.SolverOptions()
     # the reference task: at most 11 s at 1 ms, and two rows for each of its four steps
     ref = set_up(pneusim.System(), pneusim.reference_task(False), opt)
@@ -139,6 +140,29 @@ def test_the_records_start_with_room_for_the_longest_run_within_bounds():
                     opt)
     assert len(run.rows.t) == 20001
     np.testing.assert_allclose(np.diff(run.rows.t), 1e-3, rtol=1e-9)
+
+
+def test_a_task_run_before_starts_with_room_for_what_it_recorded_then(monkeypatch):
+    from pneusim.engines import compiled, integrate
+    from pneusim.engines.setup import set_up
+
+    monkeypatch.setattr(compiled, "ROWS_SEEN", {})
+    system, task, opt = pneusim.System(), pneusim.reference_task(False), pneusim.SolverOptions()
+    setup = set_up(system, task, opt)
+    first = integrate(system, task, opt)
+    n = len(first.rows.t)
+    assert compiled.ROWS_SEEN == {compiled.task_key(setup): n}
+    assert compiled.record_capacity(setup) == n + n // 8 + 16 < 11000
+    # a bare run records nothing and remembers nothing
+    integrate(system, task, opt, record=False)
+    assert compiled.record_capacity(setup) == n + n // 8 + 16
+    # a variant that records more than the room it starts with grows it: the same rows
+    compiled.ROWS_SEEN[compiled.task_key(setup)] = 10
+    assert compiled.record_capacity(setup) == compiled.ROWS_AT_START[0] < n
+    grown = integrate(system, task, opt)
+    for a, b in ((first.rows.t, grown.rows.t), (first.rows.y, grown.rows.y),
+                 (first.rows.out, grown.rows.out), (first.rows.d, grown.rows.d)):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_a_run_whose_series_would_grow_without_bound_is_refused_up_front():

@@ -269,7 +269,7 @@ def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, p
 
 @compiled(entry=True, nogil=True)
 def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows,
-                   record_here, rec, carry, pause_at, y_fail, command):
+                   rec, carry, pause_at, y_fail, command):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
 
     ``kc``: the model's constants as a one-record array
@@ -297,9 +297,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     one call, not two (a call costs some microseconds: its arguments unboxed, its scratch
     arrays made).
 
-    ``record_here``: record the present point (when rows are kept and it is not recorded
-    already) and return, integrating nothing. A row is recorded without evaluating the
-    model: its outputs are evaluated after the run, when first read (:func:`rows_of`).
+    ``record_rows``: record the output grid's points the steps pass (:func:`record_to`).
 
     Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
     arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
@@ -344,11 +342,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     waves = np.empty(2 * nw)  # the waves sent at one time, then their slopes
     wp = np.empty(nw)
     w_st = np.empty((n_st, nw))  # the waves sent at each stage
-    if record_here:
-        if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
-            rec = room_for_rows(rec, nrec, nrec + 1)
-            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
-        return OK, False, ht, hw, rec
     if command[0]:
         assembly.set_commands(t, y, d, k, command[1], command[2])
     status = OK
@@ -622,6 +615,25 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
 
 
 @compiled(entry=True, nogil=True)
+def record_present(kc, y, d, sv, iv, ht, hw, step, rec, pv):
+    """Record the present point unless it is recorded already; returns the records.
+
+    ``kc``: the constants' one-record array, as for :func:`integrate_span`; ``pv``: the
+    tubes' node pressures its evaluation is to start from (``carry[6]`` there). A row is
+    recorded without evaluating the model: its outputs are evaluated after the run, when
+    first read (:func:`rows_of`). An entry point of its own: it compiles none of the model
+    but the chambers' states and the tubes' delay, and its few arguments are quickly
+    unboxed.
+    """
+    nrec = iv[J_NREC]
+    t = sv[S_T]
+    if nrec == 0 or rec[nrec - 1, REC_T] < t:
+        rec = room_for_rows(rec, nrec, nrec + 1)
+        iv[J_NREC] = record(t, y, kc[0], d, ht, hw, iv[J_HN], step, rec, nrec, pv)
+    return rec
+
+
+@compiled(entry=True, nogil=True)
 def set_commands(t, y, d, kc, u, bridge, sv):
     """Compiled :func:`pneusim.model.assembly.set_commands`; the sensors' reading kept.
 
@@ -636,16 +648,40 @@ ROWS_AT_START = (1024, 16384)
 """The fewest and the most rows the record array of a recording run starts with."""
 
 
+ROWS_SEEN: dict[tuple[Any, ...], int] = {}
+"""The rows the last recording run of each task (:func:`task_key`) recorded in this
+process: where the next run of it, another variant of a study, starts its records."""
+
+
+def task_key(setup: RunSetup) -> tuple[Any, ...]:
+    """What the rows a run records depend on besides its system: the task and the grid."""
+    sc = setup.scenario
+    return (sc.name, sc.cycles, sc.steady, len(sc.steps), sc.longest_duration,
+            float(setup.options.dt_out))
+
+
 def record_capacity(setup: RunSetup) -> int:
     """Rows to make room for before a run, within :data:`ROWS_AT_START`.
 
     The output grid's points over the longest the scenario can last, and two rows a step
-    (its ends). Enough for most runs, so that the records need not grow (each growth
-    copies them all); the room a shorter run leaves unused is given back when it ends.
+    (its ends); where this process ran the task before, an eighth more than that run's rows
+    (:data:`ROWS_SEEN`) when it is fewer. Enough for most runs, so that the records need
+    not grow (each growth copies them all); the room a shorter run leaves unused is given
+    back when it ends. The rows are the same whatever the room.
     """
     sc = setup.scenario
     due = sc.longest_duration / float(setup.options.dt_out) + 2 * sc.cycles * len(sc.steps) + 2
+    seen = ROWS_SEEN.get(task_key(setup))
+    if seen is not None:
+        due = min(due, seen + seen // 8 + 16)
     return int(min(max(due, ROWS_AT_START[0]), ROWS_AT_START[1]))
+
+
+def remember_rows(setup: RunSetup, nrec: int) -> None:
+    """Keep a finished run's row count for the next run of its task (:data:`ROWS_SEEN`)."""
+    if len(ROWS_SEEN) >= 256:  # many tasks: start again rather than grow without bound
+        ROWS_SEEN.clear()
+    ROWS_SEEN[task_key(setup)] = nrec
 
 
 @compiled(entry=True, nogil=True)
@@ -708,8 +744,10 @@ class CompiledRun:
         """
         with Guard(self.options.max_seconds, self.cancel) as self.guard:
             recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
-        self.rows = rows_of(self.rec, int(self.iv[J_NREC]), self.k,
-                            len(self.setup.scenario.steps))
+        nrec = int(self.iv[J_NREC])
+        if self.record:
+            remember_rows(self.setup, nrec)
+        self.rows = rows_of(self.rec, nrec, self.k, len(self.setup.scenario.steps))
         self.n_steps = int(self.iv[J_NSTEPS])
         self.n_events = int(self.iv[J_NEVENTS])
         self.n_fev = int(self.iv[J_NFEV])
@@ -786,10 +824,8 @@ class CompiledRun:
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
-            _, _, self.ht, self.hw, self.rec = self._call(
-                integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
-                (-1, 0.0, 0.0, False), self.t, self.step_index, self.tol, self.scheme, True,
-                True, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
+            self.rec = self._call(record_present, self.kc, self.y, self.d, self.sv, self.iv,
+                                  self.ht, self.hw, self.step_index, self.rec, self.carry[6])
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
                 level: bool = False, command: tuple[float, int] | None = None) -> bool:
@@ -807,7 +843,7 @@ class CompiledRun:
                 status, hit, self.ht, self.hw, self.rec = self._call(
                     integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
-                    self.record, False, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
+                    self.record, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
                     first)
                 first = NO_COMMAND  # a paused call goes on with the commands it set
             except (RuntimeError, ArithmeticError, ValueError) as exc:
