@@ -151,19 +151,19 @@ def record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv):
     return nrec + 1
 
 
-@compiled()
-def fill_outputs(rec, nrec, k):
+@compiled(borrows=True)
+def fill_outputs(rec, nrec, k, y, d, dy, out):
     """Evaluate the outputs of the rows ``rec[:nrec]`` from what :func:`record` kept.
 
     Each row is evaluated at its time, state, discrete state and arriving waves, its tubes'
     nodes solved from the pressures it kept
     (:func:`pneusim.model.assembly.evaluate_with_waves`): the outputs an evaluation while
-    the run recorded it would have given, to the last bit.
+    the run recorded it would have given, to the last bit. ``y``, ``d``, ``dy`` (``NY``,
+    ``ND``, ``NY`` long) and ``out`` (``NO``) are scratch. It borrows them, as the model's
+    own functions do: numba compiles a function once for each set of options its callers
+    are compiled with, and this way the model's evaluation compiled for the integrator
+    serves here too.
     """
-    y = np.empty(NY)
-    d = np.empty(ND)
-    dy = np.empty(NY)
-    out = np.empty(NO)
     for r in range(nrec):
         for i in range(NY):
             y[i] = rec[r, REC_Y + i]

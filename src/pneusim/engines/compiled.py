@@ -37,6 +37,7 @@ from ..model.layout import (
     JACOBIAN_MODES,
     N_DYN,
     N_REC,
+    ND,
     NO,
     NY,
     PRESSURE_SLACK,
@@ -691,7 +692,7 @@ def evaluate_rows(kc, rec, nrec):
     ``kc``: the constants' one-record array, as for :func:`integrate_span`. Called when a
     run's outputs are first read (:attr:`pneusim.model.layout.Rows.out`), not by the run.
     """
-    fill_outputs(rec, nrec, kc[0])
+    fill_outputs(rec, nrec, kc[0], np.empty(NY), np.empty(ND), np.empty(NY), np.empty(NO))
 
 
 def rows_of(rec: np.ndarray, nrec: int, k: Any, steps_per_cycle: int) -> Rows:
@@ -807,10 +808,27 @@ class CompiledRun:
             t0 = time.monotonic()
             try:
                 out = dispatcher(*args)
+                self._compile_companions()
             finally:
                 self.guard.excuse(time.monotonic() - t0)
         self._entries[id(dispatcher)] = entry_point(dispatcher)
         return out
+
+    def _compile_companions(self) -> None:
+        """Compile (or load) the entry points a later run may call, with the first compile.
+
+        A batch records no rows and reads no outputs; without this, the first run after it
+        that keeps a time series would compile once more, and say so again. Compiled for the
+        types of this run's arrays, not called.
+        """
+        from numba import typeof
+
+        for dispatcher, args in (
+                (record_present, (self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                                  self.step_index, self.rec, self.carry[6])),
+                (evaluate_rows, (self.kc, self.rec, 0))):
+            if hasattr(dispatcher, "compile") and ready(dispatcher):
+                dispatcher.compile(tuple(typeof(a) for a in args))
 
     def measurement(self) -> tuple[float, float, float, float]:
         """What a controller's sensors read now, ``(x, v, P1, P2)``, as the engine kept it."""
