@@ -208,8 +208,8 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
     a, b = _install(tmp_path / "a"), _install(tmp_path / "b")
     # Four processes at once on the empty cache, one of them killed while it compiles: the
     # three others finish with the same figures, and the next process loads what they
-    # left, silently. The recorder and the outputs' evaluation are compiled with the first
-    # compile, a batch's too, so a run that keeps a time series then loads everything,
+    # left, silently. The recorder and the outputs' evaluation are part of the one entry
+    # point a batch compiles too, so a run that keeps a time series then loads everything,
     # silently.
     procs = [_batch_process(a, **cache) for _ in range(4)]
     time.sleep(5.0)

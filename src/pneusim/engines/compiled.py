@@ -86,6 +86,11 @@ PAUSED = -1
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
 NO_COMMAND = (False, 0.0, 0)
 """The ``command`` of a call of :func:`integrate_span` that sets none."""
+NO_CONDITION = (-1, 0.0, 0.0, False)
+"""The ``cond`` of a call of :func:`integrate_span` that watches none."""
+INTEGRATE, RECORD_HERE, EVALUATE_ROWS = 0, 1, 2
+"""What a call of :func:`integrate_span` does (its ``task``): integrate; record the present
+point; evaluate the recorded rows' outputs."""
 
 
 class Tolerances(NamedTuple):
@@ -270,7 +275,7 @@ def history_row(how, t, y, f, delta, k, d, ht, hw, hn, out, waves, yp, dy, wp, p
 
 @compiled(entry=True, nogil=True)
 def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, record_rows,
-                   rec, carry, pause_at, y_fail, command):
+                   task, rec, carry, pause_at, y_fail, command):
     """Integrate from ``sv[S_T]`` to ``t_end`` with the commands held, or to the condition.
 
     ``kc``: the model's constants as a one-record array
@@ -300,6 +305,14 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
 
     ``record_rows``: record the output grid's points the steps pass (:func:`record_to`).
 
+    ``task``: :data:`INTEGRATE`; :data:`RECORD_HERE`, record the present point (when rows
+    are kept and it is not recorded already) and return; or :data:`EVALUATE_ROWS`, evaluate
+    the outputs of the rows ``rec[:iv[J_NREC]]`` recorded (:func:`fill_outputs`) and return.
+    A row is recorded without evaluating the model; its outputs are evaluated after the
+    run, when first read (:meth:`CompiledRun.rows_of_run`). The one entry point does all
+    three: numba compiles each entry point with its own copy of the model's code, which
+    took seconds more of the first compile for each.
+
     Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
     arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
     and the state where it failed.
@@ -322,6 +335,14 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     n_st = c_st.size
     sig, sign, thr, level = cond
     f0, J, LU, piv, C, g_old, pv, prev = carry
+    if task == RECORD_HERE:
+        if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
+            rec = room_for_rows(rec, nrec, nrec + 1)
+            iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
+        return OK, False, ht, hw, rec
+    if task == EVALUATE_ROWS:
+        fill_outputs(rec, nrec, k, np.empty(NY), np.empty(ND), np.empty(NY), np.empty(NO))
+        return OK, False, ht, hw, rec
     f1 = np.empty(NY)
     K = np.empty((n_st, NY))
     fz = np.empty(NY)
@@ -616,25 +637,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
 
 
 @compiled(entry=True, nogil=True)
-def record_present(kc, y, d, sv, iv, ht, hw, step, rec, pv):
-    """Record the present point unless it is recorded already; returns the records.
-
-    ``kc``: the constants' one-record array, as for :func:`integrate_span`; ``pv``: the
-    tubes' node pressures its evaluation is to start from (``carry[6]`` there). A row is
-    recorded without evaluating the model: its outputs are evaluated after the run, when
-    first read (:func:`rows_of`). An entry point of its own: it compiles none of the model
-    but the chambers' states and the tubes' delay, and its few arguments are quickly
-    unboxed.
-    """
-    nrec = iv[J_NREC]
-    t = sv[S_T]
-    if nrec == 0 or rec[nrec - 1, REC_T] < t:
-        rec = room_for_rows(rec, nrec, nrec + 1)
-        iv[J_NREC] = record(t, y, kc[0], d, ht, hw, iv[J_HN], step, rec, nrec, pv)
-    return rec
-
-
-@compiled(entry=True, nogil=True)
 def set_commands(t, y, d, kc, u, bridge, sv):
     """Compiled :func:`pneusim.model.assembly.set_commands`; the sensors' reading kept.
 
@@ -685,34 +687,6 @@ def remember_rows(setup: RunSetup, nrec: int) -> None:
     ROWS_SEEN[task_key(setup)] = nrec
 
 
-@compiled(entry=True, nogil=True)
-def evaluate_rows(kc, rec, nrec):
-    """Evaluate the outputs of the recorded rows ``rec[:nrec]`` in place.
-
-    ``kc``: the constants' one-record array, as for :func:`integrate_span`. Called when a
-    run's outputs are first read (:attr:`pneusim.model.layout.Rows.out`), not by the run.
-    """
-    fill_outputs(rec, nrec, kc[0], np.empty(NY), np.empty(ND), np.empty(NY), np.empty(NO))
-
-
-def rows_of(rec: np.ndarray, nrec: int, k: Any, steps_per_cycle: int) -> Rows:
-    """The run's rows from its record array: the first ``nrec``, outputs evaluated on read.
-
-    Room left to grow of more than a quarter of the rows is given back (a copy).
-    """
-    room = rec.shape[0]
-    rec = rec[:nrec]
-    if room > nrec + nrec // 4:
-        rec = rec.copy()
-    kc = as_record(k)
-
-    def fill() -> None:
-        ready(evaluate_rows)  # says so if it compiles (once, after an install)
-        evaluate_rows(kc, rec, nrec)
-
-    return Rows.from_records(rec, k, steps_per_cycle, fill)
-
-
 class CompiledRun:
     """A run on the compiled engine, shaped like the scipy engine's for the analysis."""
 
@@ -745,10 +719,9 @@ class CompiledRun:
         """
         with Guard(self.options.max_seconds, self.cancel) as self.guard:
             recovering(lambda: drive(self, self.system, self.setup.scenario), self._start)
-        nrec = int(self.iv[J_NREC])
         if self.record:
-            remember_rows(self.setup, nrec)
-        self.rows = rows_of(self.rec, nrec, self.k, len(self.setup.scenario.steps))
+            remember_rows(self.setup, int(self.iv[J_NREC]))
+        self.rows = self.rows_of_run()
         self.n_steps = int(self.iv[J_NSTEPS])
         self.n_events = int(self.iv[J_NEVENTS])
         self.n_fev = int(self.iv[J_NFEV])
@@ -808,27 +781,32 @@ class CompiledRun:
             t0 = time.monotonic()
             try:
                 out = dispatcher(*args)
-                self._compile_companions()
             finally:
                 self.guard.excuse(time.monotonic() - t0)
         self._entries[id(dispatcher)] = entry_point(dispatcher)
         return out
 
-    def _compile_companions(self) -> None:
-        """Compile (or load) the entry points a later run may call, with the first compile.
+    def rows_of_run(self) -> Rows:
+        """The run's rows, the first ``iv[J_NREC]`` of its records; outputs evaluated on read.
 
-        A batch records no rows and reads no outputs; without this, the first run after it
-        that keeps a time series would compile once more, and say so again. Compiled for the
-        types of this run's arrays, not called.
+        Room left to grow of more than a quarter of the rows is given back (a copy). The
+        outputs are evaluated by the entry point itself (task :data:`EVALUATE_ROWS`), given
+        copies of the run's small arrays and none of its history.
         """
-        from numba import typeof
+        nrec = int(self.iv[J_NREC])
+        rec = self.rec[:nrec]
+        if self.rec.shape[0] > nrec + nrec // 4:
+            rec = rec.copy()
+        args = (self.kc, self.y.copy(), self.d.copy(), self.sv.copy(), self.iv.copy(),
+                self.ht[:1].copy(), self.hw[:1].copy(), NO_CONDITION, 0.0, 0, self.tol,
+                self.scheme, True, EVALUATE_ROWS, rec, self.carry, 0, self.y_fail.copy(),
+                NO_COMMAND)
 
-        for dispatcher, args in (
-                (record_present, (self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
-                                  self.step_index, self.rec, self.carry[6])),
-                (evaluate_rows, (self.kc, self.rec, 0))):
-            if hasattr(dispatcher, "compile") and ready(dispatcher):
-                dispatcher.compile(tuple(typeof(a) for a in args))
+        def fill() -> None:
+            ready(integrate_span)  # says so if it compiles (where the run loaded it, no)
+            entry_point(integrate_span)(*args)
+
+        return Rows.from_records(rec, self.k, len(self.setup.scenario.steps), fill)
 
     def measurement(self) -> tuple[float, float, float, float]:
         """What a controller's sensors read now, ``(x, v, P1, P2)``, as the engine kept it."""
@@ -842,8 +820,10 @@ class CompiledRun:
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
-            self.rec = self._call(record_present, self.kc, self.y, self.d, self.sv, self.iv,
-                                  self.ht, self.hw, self.step_index, self.rec, self.carry[6])
+            _, _, self.ht, self.hw, self.rec = self._call(
+                integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                NO_CONDITION, self.t, self.step_index, self.tol, self.scheme, True,
+                RECORD_HERE, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
                 level: bool = False, command: tuple[float, int] | None = None) -> bool:
@@ -861,7 +841,7 @@ class CompiledRun:
                 status, hit, self.ht, self.hw, self.rec = self._call(
                     integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
-                    self.record, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
+                    self.record, INTEGRATE, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
                     first)
                 first = NO_COMMAND  # a paused call goes on with the commands it set
             except (RuntimeError, ArithmeticError, ValueError) as exc:
