@@ -300,3 +300,15 @@ def test_simulate_leaves_the_outputs_unevaluated_until_the_series_is_read():
     series = res.timeseries
     assert res.rows.outputs_evaluated and res.summary == summary
     assert np.isfinite(series["mdot_sup1"]).all() and series["mdot_sup1"].max() > 0.0
+
+
+def test_reading_the_series_calls_the_entry_point_the_run_was_compiled_for():
+    # the outputs are evaluated by the run's own entry point, given arguments of the same
+    # types: reading a series never compiles the engine a second time (a minute, busy)
+    from pneusim.engines import compiled
+
+    if not hasattr(compiled.integrate_span, "signatures"):
+        pytest.skip("numba disabled")
+    for task in (pneusim.reference_task(True), pneusim.reference_task(False)):
+        assert len(pneusim.simulate(scenario=task).timeseries) > 1000
+    assert len(compiled.integrate_span.signatures) == 1
