@@ -48,6 +48,23 @@ def best_time(fn, repeat: int) -> tuple[float, object]:
     return best, out
 
 
+def best_times(fns: list, repeat: int) -> tuple[list[float], list[object]]:
+    """Best wall time of each of ``fns`` over ``repeat`` rounds that call them in turn.
+
+    Alternating, the machine's load of the moment falls on each alike: on a shared machine
+    the ratio of two figures measured this way holds where two separate bests of a few
+    calls can be a third apart. Returns the times and each one's last result.
+    """
+    outs = [fn() for fn in fns]  # a warm-up call each
+    best = [float("inf")] * len(fns)
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            outs[i] = fn()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best, outs
+
+
 def peak_rss_mb() -> float:
     """Peak resident memory of this process so far, MB."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -159,7 +176,7 @@ def real_time_factor(quick: bool) -> None:
     from pneusim.engines import integrate
 
     print("\n2. Real-time factor of one compiled run of the reference task (no time series "
-          "kept), and its error against a tight run")
+          "kept), its error against a tight run, and simulate()'s time beside it")
     task = pneusim.reference_task(False)
     for label, system in (("1 m tubes (reference)", pneusim.System()),
                           ("no tubes (tube.L_t = 0)",
@@ -171,13 +188,17 @@ def real_time_factor(quick: bool) -> None:
                  if run_has_tube(system) else ""))
         for rtol in (1e-6, 1e-5, 1e-4):
             opt = pneusim.SolverOptions(rtol=rtol)
-            dt, run = best_time(lambda o=opt, s=system: integrate(s, task, o, record=False), 5)
+            # the bare run, and simulate() of it (its time series recorded, its summary made)
+            (dt, dt_sim), (run, _) = best_times(
+                [lambda o=opt, s=system: integrate(s, task, o, record=False),
+                 lambda o=opt, s=system: pneusim.simulate(s, task, o)], 9)
             s = summarise(system, task, run.steps, run.y0, run.y)
             err = max(abs(s[k] / tight[k] - 1) for k in KEYS) * 100
             print(f"     rtol {rtol:g}: {dt * 1e3:.2f} ms for {run.t:.3f} s simulated, "
                   f"{run.n_steps} steps, {run.n_fev / run.n_steps:.2f} evaluations per step "
                   f"({share(run.n_fev, warm, cold, dt)} of the time), real-time factor "
-                  f"{run.t / dt:.0f}, max error {err:.3f} %")
+                  f"{run.t / dt:.0f}, max error {err:.3f} %; simulate() {dt_sim * 1e3:.2f} "
+                  f"ms, {dt_sim / dt:.2f} times the bare run")
         if run.k.has_tube:
             fewest = run.t / run.k.tau
             print(f"     bound: no step may exceed one segment's delay ({run.k.tau * 1e3:.2f} "

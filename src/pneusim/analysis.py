@@ -202,13 +202,14 @@ class Stroke(NamedTuple):
     """Why it did not complete (None when it did or is absent)."""
 
 
-def _stroke(system: System, scenario: Scenario, steps: list[StepRecord],
-            phase: str) -> Stroke:
+def _stroke(system: System, scenario: Scenario, steps: list[StepRecord], phase: str,
+            k: Any) -> Stroke:
     """The first run of consecutive steps of ``phase``: its status, time and supply air.
 
     A stroke times out when one of its steps ended by its timeout rather than its
     condition; it is not performed when the condition that ends it already held when it
-    began (a piston that cannot leave its end, say), so no time is reported for it.
+    began (a piston that cannot leave its end, say), so no time is reported for it. ``k``:
+    the system's constants (:func:`~pneusim.model.constants.build_constants`).
     """
     run: list[StepRecord] = []
     for s in steps:
@@ -229,7 +230,7 @@ def _stroke(system: System, scenario: Scenario, steps: list[StepRecord],
     until = scenario.steps[run[-1].index].until
     if until is not None and until.op in (">=", "<="):
         held = condition_holds(compile_condition(until, system), run[0].y_start,
-                               run[0].d_start, build_constants(system))
+                               run[0].d_start, k)
         if held:
             return Stroke("not performed", None, air,
                           f"the {name} was not performed: its end '{until}' already held "
@@ -245,8 +246,9 @@ def _cycle_figures(system: System, scenario: Scenario, steps: list[StepRecord],
     known.
     """
     R = system.gas.R
-    ext = _stroke(system, scenario, steps, "extend")
-    ret = _stroke(system, scenario, steps, "retract")
+    k = build_constants(system)  # once for both strokes (a lookup that hashes the system)
+    ext = _stroke(system, scenario, steps, "extend", k)
+    ret = _stroke(system, scenario, steps, "retract", k)
     reasons = [s.reason for s in (ext, ret) if s.reason is not None]
     for rec in steps:
         if rec.ended_by == "timeout" and rec.phase not in STROKES:
@@ -331,7 +333,7 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
     peaks: dict[int, tuple[float, float]] | None = None  # each cycle's highest pressures
     cycle = None if series is None else np.asarray(series["cycle"])
     if cycle is not None and len(cycle):
-        first = np.flatnonzero(np.diff(cycle, prepend=cycle[0] - 1))  # rows run in order
+        first = np.flatnonzero(np.concatenate(((True,), cycle[1:] != cycle[:-1])))  # in order
         highest = [np.maximum.reduceat(np.asarray(series[p]), first) for p in ("P1", "P2")]
         peaks = {int(cycle[i]): (float(highest[0][j]), float(highest[1][j]))
                  for j, i in enumerate(first)}
