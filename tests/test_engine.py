@@ -308,7 +308,8 @@ def test_reading_the_series_calls_the_entry_point_the_run_was_compiled_for():
     from pneusim.engines import compiled
 
     if not hasattr(compiled.integrate_span, "signatures"):
-        pytest.skip("numba disabled")
+        pytest.skip("NUMBA_DISABLE_JIT: the engine runs as plain Python, with no compiled "
+                    "signatures to count")
     for task in (pneusim.reference_task(True), pneusim.reference_task(False)):
         assert len(pneusim.simulate(scenario=task).timeseries) > 1000
     assert len(compiled.integrate_span.signatures) == 1

@@ -239,14 +239,13 @@ def _stroke(system: System, scenario: Scenario, steps: list[StepRecord], phase: 
 
 
 def _cycle_figures(system: System, scenario: Scenario, steps: list[StepRecord],
-                   peaks: tuple[float, float] | None) -> tuple[dict[str, Any], list[str]]:
+                   peaks: tuple[float, float] | None, k: Any) -> tuple[dict[str, Any], list[str]]:
     """The figures of one cycle, and why it did not complete (if not).
 
     ``steps`` are the cycle's step records; ``peaks`` its highest ``(P1, P2)``, Pa, when
-    known.
+    known; ``k`` the system's constants (:func:`~pneusim.model.constants.build_constants`).
     """
     R = system.gas.R
-    k = build_constants(system)  # once for both strokes (a lookup that hashes the system)
     ext = _stroke(system, scenario, steps, "extend", k)
     ret = _stroke(system, scenario, steps, "retract", k)
     reasons = [s.reason for s in (ext, ret) if s.reason is not None]
@@ -337,9 +336,10 @@ def summarise(system: System, scenario: Scenario, steps: list[StepRecord], y0: n
         highest = [np.maximum.reduceat(np.asarray(series[p]), first) for p in ("P1", "P2")]
         peaks = {int(cycle[i]): (float(highest[0][j]), float(highest[1][j]))
                  for j, i in enumerate(first)}
+    k = build_constants(system)  # once for every stroke (a lookup that hashes the system)
     for c, recs in itertools.groupby(steps, key=lambda s: s.cycle):  # cycles run in order
         figures, why = _cycle_figures(system, scenario, list(recs),
-                                      None if peaks is None else peaks[c])
+                                      None if peaks is None else peaks[c], k)
         prefix = f"cycle {c + 1}: " if scenario.cycles > 1 else ""
         reasons += [prefix + r for r in why if prefix + r not in reasons]
         before = per_cycle[-1]["supply_air_kg"] if per_cycle else None

@@ -141,19 +141,20 @@ def chamber_states(y: np.ndarray, k: Constants) -> tuple[float, float, float, fl
 
 
 @jitable
-def held_outputs(y: np.ndarray, k: Constants, row: np.ndarray, r: int, col: int) -> None:
-    """Write the chambers' states (:func:`chamber_states`) into a record's row.
+def held_outputs(y: np.ndarray, k: Constants, rec: np.ndarray, r: int, col: int) -> None:
+    """Write the chambers' states (:func:`chamber_states`) into row ``r`` of a record array.
 
-    ``row[r, col + O_*]`` for the outputs :data:`~pneusim.model.layout.O_HELD`: what a
-    recorded row holds of its outputs before the rest are evaluated.
+    ``rec[r, col + O_*]`` for the outputs :data:`~pneusim.model.layout.O_HELD` (``col``:
+    where the outputs' columns begin): what a recorded row holds of its outputs before the
+    rest are evaluated.
     """
     P1, T1, P2, T2, V1, V2 = chamber_states(y, k)
-    row[r, col + O_V1] = V1
-    row[r, col + O_V2] = V2
-    row[r, col + O_P1] = P1
-    row[r, col + O_T1] = T1
-    row[r, col + O_P2] = P2
-    row[r, col + O_T2] = T2
+    rec[r, col + O_V1] = V1
+    rec[r, col + O_V2] = V2
+    rec[r, col + O_P1] = P1
+    rec[r, col + O_T1] = T1
+    rec[r, col + O_P2] = P2
+    rec[r, col + O_T2] = T2
 
 
 @jitable
