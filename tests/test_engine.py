@@ -192,6 +192,24 @@ def test_a_result_counts_the_integrators_work(engine):
     assert least <= res.n_fev / res.n_steps < 20.0
 
 
+@pytest.mark.parametrize(("tube", "per_step"), [(0.0, 2), (1.0, 4)])
+def test_a_quiet_step_costs_its_implicit_stages_and_without_tubes_nothing_more(tube, per_step):
+    # The valve held centred on a system at rest: every stage's Newton iteration converges
+    # at its first evaluation. Without tubes the step's end slope is the last stage's own,
+    # so TR-BDF2's two implicit stages are a step's two evaluations; with tubes the end
+    # slope is evaluated, and the waves' slopes differenced there (four). The run's start:
+    # the slope (and with tubes its waves' slopes) and the Jacobian.
+    from pneusim.engines import integrate
+    from pneusim.model.layout import N_DYN
+
+    system = pneusim.System().with_overrides({"tube.L_t": tube})
+    task = Scenario("quiet", (Step("hold", "dwell", valve=0.0, duration=0.5),))
+    run = integrate(system, task, pneusim.SolverOptions(), record=False)
+    start = (2 if tube else 1) + N_DYN * run.n_jev
+    assert (run.n_rejected, run.n_jev) == (0, 1)
+    assert run.n_fev == start + per_step * run.n_steps
+
+
 def test_with_tubes_the_results_converge_as_the_tolerance_tightens():
     # The delay history's error falls with the step like the integrator's own (cubic
     # Hermite, fourth order): the stroke times and the supply air at rtol 1e-8 and 1e-9

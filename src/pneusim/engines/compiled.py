@@ -80,8 +80,8 @@ N_JMODES = len(JACOBIAN_MODES)
 (:data:`~pneusim.model.layout.JACOBIAN_MODES`)."""
 N_S = S_JMODES + N_JMODES
 (J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
- J_RESUME, J_NNEWT) = range(12)
-N_J = 12
+ J_RESUME, J_NNEWT, J_F0_DEDUCED) = range(13)
+N_J = 13
 PAUSED = -1
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
 NO_COMMAND = (False, 0.0, 0)
@@ -371,6 +371,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     resume = iv[J_RESUME] == 1
     iv[J_RESUME] = 0
     fresh = iv[J_FRESH] == 1
+    f0_deduced = iv[J_F0_DEDUCED] == 1  # f0 is the last step's last stage slope (below)
     h_matrix = sv[S_HMATRIX]
     h_prev = sv[S_HPREV]
     t_bound = sv[S_TBOUND]
@@ -384,6 +385,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 continue
             # --- (re)start: slope, Jacobian and event values at the present point ---
             esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
+            f0_deduced = False
             if k.has_tube:  # the waves' slopes from here on, in the present modes
                 history_row(RESTART, t, y, f0, rules.slope_step(h, t), k, d, ht, hw, hn, out,
                             waves, yp, dy, wp, pv)
@@ -467,6 +469,10 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 n_rej += 1
                 iv[J_NNEWT] += 1
                 if not fresh:
+                    if f0_deduced:  # the differences need the slope itself
+                        esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
+                        n_fev += 1
+                        f0_deduced = False
                     esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
                     n_fev += N_DYN
                     n_jev += 1
@@ -478,9 +484,13 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             for i in range(NY):  # stiffly accurate: the step's end is the last stage
                 y1[i] = z[i]
             assembly.hold_still(y1, y, d)
-            esdirk.slope(t + h, y1, k, d, ht, hw, hn, f1, out, pv)
-            n_fev += 1
-            # --- error norm: h sum_j e_j K_j (the last slope evaluated at the step's end),
+            if k.has_tube:  # evaluated: the waves sent there, and their slopes along it
+                esdirk.slope(t + h, y1, k, d, ht, hw, hn, f1, out, pv)
+                n_fev += 1
+            else:  # the last stage's, from its own equation: no evaluation (esdirk)
+                for i in range(NY):
+                    f1[i] = K[n_st - 1, i]
+            # --- error norm: h sum_j e_j K_j (the last one the slope at the step's end),
             # filtered through the Newton matrix, weighted by the tolerances ---
             for i in range(NY):
                 s_i = e_w[n_st - 1] * f1[i]
@@ -607,7 +617,12 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             for e in range(N_EV):
                 g_old[e] = g_new[e]
             fresh = False
+            f0_deduced = not k.has_tube
             if iters > slow_newton * (n_st - 1):
+                if f0_deduced:  # the differences need the slope itself
+                    esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
+                    n_fev += 1
+                    f0_deduced = False
                 esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
                 n_fev += N_DYN
                 n_jev += 1
@@ -624,6 +639,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     sv[S_HMATRIX] = h_matrix
     sv[S_HPREV] = h_prev
     iv[J_FRESH] = 1 if fresh else 0
+    iv[J_F0_DEDUCED] = 1 if f0_deduced else 0
     iv[J_HN] = hn
     iv[J_NREC] = nrec
     iv[J_NOUT] = n_out

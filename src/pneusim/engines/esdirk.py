@@ -32,8 +32,15 @@ volume breathing through an open exhaust near ambient, a time constant of tens o
 microseconds), an evaluated slope multiplies the state's error within tolerance by the
 inverse time constant, and carried over a step of milliseconds it started Newton kilopascals
 from the root, where it failed; the stage slope divides that error by ``gamma h`` instead.
-The last slope of the error estimate is the evaluation at the step's end (the next step's
-``K_0``).
+Without tubes the step's end slope (the error estimate's last ``K``, the next step's
+``K_0`` and the dense output's slope at the end) is the last stage's, from its own
+equation, too: a step costs one evaluation less (two tubeless cycles: 10-19 % fewer with
+TR-BDF2, 9-12 % with ``esdirk3``, 4-6 % with ``esdirk4``, the same errors). A Jacobian,
+a difference against that slope, first evaluates it. With tubes it is evaluated: the waves
+the tubes send at the step's end are read from that evaluation's outputs, and their slopes
+are differenced along it (:func:`pneusim.engines.compiled.wave_slopes`); with the stage's
+slope there instead, the reference task took 1,681 steps instead of 1,054 at rtol 1e-4 and
+35,116 instead of 2,766 at 1e-6.
 
 The stage loop and the error norm are written out in the loop of
 :func:`pneusim.engines.compiled.integrate_span`, whose comments name each step: called as
