@@ -83,6 +83,7 @@ import math
 import os
 
 import numpy as np
+import pandas as pd
 from bench import best_time as best  # benchmarks/bench.py, beside this script
 from numba import carray, cfunc, njit
 from numbalsoda import lsoda, lsoda_sig
@@ -554,9 +555,38 @@ def main() -> None:
         dt, (fig, steps, nfev) = best(lambda r=rtol: lean_run("LSODA", r), max(1, repeat - 1))
         rows.append(("lean scipy LSODA", rtol, dt, steps, nfev, error(fig, tight)))
         rows += pneusim_rows(rtol, tight, repeat)
-    print_table(rows)
+    table = print_table(rows)
     print("\n".join(notes))
+    print(matched_accuracy(table))
     print(f"load average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+ENGINE_RUNS = ("pneusim engine", "engine esdirk3", "engine esdirk4")
+"""The bare engine's rows of the table (each of its integrators), compared at matched
+accuracy."""
+
+
+def matched_accuracy(table: pd.DataFrame) -> str:
+    """The engine against the peer at matched accuracy, one line per peer's tolerance.
+
+    The fastest bare engine run (any integrator, any rtol of the table) whose error is no
+    larger than the peer's, and its time over the peer's.
+    """
+    engine = table[table.run.isin(ENGINE_RUNS)]
+    lines = ["at matched accuracy (the fastest engine run whose error is no larger than the "
+             "peer's):"]
+    for _, peer in table[table.run == "compiled LSODA peer"].iterrows():
+        good = engine[engine["max_error_%"] <= peer["max_error_%"]]
+        head = f"  peer at rtol {peer.rtol:g} ({peer['max_error_%']:.3g} %, " \
+               f"{peer.time_ms:.3g} ms): "
+        if good.empty:
+            lines.append(head + "no engine run of the table is as accurate")
+            continue
+        best_run = good.loc[good.time_ms.idxmin()]
+        lines.append(head + f"{best_run.run} at rtol {best_run.rtol:g} "
+                     f"({best_run['max_error_%']:.3g} %, {best_run.time_ms:.3g} ms), "
+                     f"{best_run.time_ms / peer.time_ms:.2f} times the peer's time")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
