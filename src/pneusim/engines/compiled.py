@@ -351,7 +351,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     z = np.empty(NY)
     b = np.empty(NY)
     y1 = np.empty(NY)
-    r = np.empty(NY)
     delta = np.empty(NY)
     est = np.empty(NY)
     err = np.empty(NY)
@@ -453,7 +452,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                         z[i] = (y[i] + c_st[st] * h * prev[2, i]
                                 + (z[i] - y[i] - c_st[st - 1] * h * prev[2, i]) * cq)
                 ok, it = esdirk.newton(t + c_st[st] * h, z, b, gh, k, d, ht, hw, hn, LU, piv,
-                                       C, wt, fz, out, r, delta, pv)
+                                       C, wt, fz, out, delta, pv)
                 iters += it
                 n_fev += it
                 if ok:

@@ -46,8 +46,10 @@ The stage loop and the error norm are written out in the loop of
 :func:`pneusim.engines.compiled.integrate_span`, whose comments name each step: called as
 functions, with their dozen arrays each, they made a run slower (numba passes every array
 field by field and counts its references). The Jacobian is a forward difference over the
-states that feed back (:func:`jacobian`); the quadratures ride along, so the matrix has a
-block form that is factored on its dynamic block only (:func:`newton_matrix`). Between the
+states that feed back (:func:`jacobian`); the quadratures enter no derivative, so the
+matrix has a block form that is factored on its dynamic block only
+(:func:`newton_matrix`), and Newton iterates the feedback states alone, the quadratures
+set once from its last iteration (:func:`newton`). Between the
 step's ends the solution is the cubic Hermite interpolant (:func:`hermite`), on which
 switches are located and the output grid is sampled.
 
@@ -238,12 +240,26 @@ def lu_factor(a, piv):
 def solve(LU, piv, C, r, x):
     """``x = (I - gamma h J)^-1 r`` with the stored LU factors and block.
 
-    The row swaps first, then ``L`` (unit diagonal) forward and the quadratures' block a
-    column at a time (each ``x_i`` gathers its terms in the same order as a row at a time
-    would, and a column is a loop the compiler vectorises), then ``U`` backward by rows.
+    The feedback states by :func:`solve_dynamic`, then the quadratures' block a column at
+    a time (each ``x_i`` gathers its terms in the same order as a row at a time would, and
+    a column is a loop the compiler vectorises).
     """
     for i in range(NY):
         x[i] = r[i]
+    solve_dynamic(LU, piv, x)
+    for j in range(N_DYN):
+        xj = x[j]
+        for i in range(NY - N_DYN):
+            x[N_DYN + i] += C[j, i] * xj
+
+
+@compiled(borrows=True)
+def solve_dynamic(LU, piv, x):
+    """``x[:N_DYN] = A^-1 x[:N_DYN]`` in place, ``A`` the Newton matrix's dynamic block.
+
+    With its stored LU factors (:func:`newton_matrix`): the row swaps first, then ``L``
+    (unit diagonal) forward a column at a time, then ``U`` backward by rows.
+    """
     for i in range(N_DYN):
         p = piv[i]
         if p != i:
@@ -259,10 +275,6 @@ def solve(LU, piv, C, r, x):
         for j in range(i + 1, N_DYN):
             s -= LU[i, j] * x[j]
         x[i] = s / LU[i, i]
-    for j in range(N_DYN):
-        xj = x[j]
-        for i in range(NY - N_DYN):
-            x[N_DYN + i] += C[j, i] * xj
 
 
 @compiled(borrows=True)
@@ -288,28 +300,57 @@ def hermite_on(s, h, prev, y1, out):
 
 
 @compiled(borrows=True)
-def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, r, delta, pv):
+def newton(ts, x, b, gh, k, d, ht, hw, hn, LU, piv, C, wt, fx, out, delta, pv):
     """Solve ``x = b + gh f(ts, x)`` by simplified Newton, in place; ``(converged, iters)``.
 
     The tubes' nodes of each evaluation start from ``pv``, which keeps the last one's.
 
-    Converged when the weighted correction falls below ``NEWTON_TOL``; abandoned when it
-    stops shrinking fast enough or is not finite.
+    Only the states that feed back are iterated (the dynamic block of the Newton matrix,
+    :func:`solve_dynamic`). The quadratures enter no derivative, so with the block form of
+    the matrix their every iterate would be ``b_q + gh f_q(x) + gh J_qd delta`` (``x``
+    the iterate the slope was evaluated at, ``delta`` its correction): they are set so
+    once, from the last iteration, when the others have converged (:func:`quadratures`).
+    Carried through every iteration, they took 12-17 % of the time of a tubeless run
+    (16 variants, each integrator, rtol 1e-4 to 1e-8: the same evaluations within 2 % and
+    the same errors).
+
+    Converged when the weighted correction falls below ``NEWTON_TOL``, root-mean-square
+    over all ``NY`` states, the quadratures' (which the iteration no longer makes) counted
+    as zero; abandoned when it stops shrinking fast enough or is not finite.
     """
     nrm_prev = 0.0
     for it in range(NEWTON_MAXIT):
         slope(ts, x, k, d, ht, hw, hn, fx, out, pv)
-        for i in range(NY):
-            r[i] = -(x[i] - b[i] - gh * fx[i])
-        solve(LU, piv, C, r, delta)
-        for i in range(NY):
+        for i in range(N_DYN):
+            delta[i] = -(x[i] - b[i] - gh * fx[i])
+        solve_dynamic(LU, piv, delta)
+        sq = 0.0
+        for i in range(N_DYN):
             x[i] += delta[i]
-        nrm = wnorm(delta, wt)
+            q = delta[i] / wt[i]
+            sq += q * q
+        nrm = math.sqrt(sq / NY)
         if not math.isfinite(nrm):
             return False, it + 1
         if nrm < NEWTON_TOL:
+            quadratures(x, b, gh, fx, C, delta)
             return True, it + 1
         if it > 0 and nrm > 0.9 * nrm_prev:
             return False, it + 1
         nrm_prev = nrm
     return False, NEWTON_MAXIT
+
+
+@compiled(borrows=True)
+def quadratures(x, b, gh, fx, C, delta):
+    """The quadratures of a converged stage: ``x_q = b_q + gh f_q + (gh J_qd)^T delta``.
+
+    ``fx``: the slope at the last iterate the iteration evaluated, ``delta``: that
+    iteration's correction of the feedback states, ``C = (gh J_qd)^T``
+    (:func:`newton_matrix`): the iterate the full block iteration would have ended at.
+    """
+    for i in range(NY - N_DYN):
+        s = b[N_DYN + i] + gh * fx[N_DYN + i]
+        for j in range(N_DYN):
+            s += C[j, i] * delta[j]
+        x[N_DYN + i] = s
