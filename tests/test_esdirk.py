@@ -113,6 +113,37 @@ def test_the_newton_matrix_is_factored_and_solved_as_numpy_solves_it():
                                 np.empty(NY))
 
 
+def test_the_quadratures_are_set_where_the_full_block_iteration_would_end():
+    # One Newton iteration on all states, x + M^-1 r, gives the quadratures
+    # b_q + gh f_q(x) + (gh J_qd) delta_d whatever their present iterate: so Newton iterates
+    # the feedback states alone and sets the quadratures from its last iteration.
+    from numba import njit
+
+    from pneusim.engines import esdirk
+    from pneusim.model.layout import N_DYN, NY
+
+    @njit
+    def both(J, gh, LU, piv, C, r, delta, x, b, fx):
+        esdirk.newton_matrix(J, gh, LU, piv, C)
+        esdirk.solve(LU, piv, C, r, delta)
+        esdirk.quadratures(x, b, gh, fx, C, delta)
+
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        J = rng.normal(size=(NY, NY)) * 10.0 ** rng.uniform(-3, 6, size=(NY, 1))
+        J[:, N_DYN:] = 0.0
+        gh = 10.0 ** rng.uniform(-6, -2)
+        x, b, fx = rng.normal(size=NY), rng.normal(size=NY), rng.normal(size=NY)
+        r = -(x - b - gh * fx)  # the residual at x, whose slope is fx
+        full = x + np.linalg.solve(np.eye(NY) - gh * J, r)
+        LU, piv = np.empty((N_DYN, N_DYN)), np.zeros(N_DYN, dtype=np.int64)
+        C, delta, got = np.empty((N_DYN, NY - N_DYN)), np.empty(NY), x.copy()
+        both(J, gh, LU, piv, C, r, delta, got, b, fx)
+        assert np.allclose(got[N_DYN:], full[N_DYN:], rtol=1e-10,
+                           atol=1e-12 * np.abs(full).max())
+        np.testing.assert_array_equal(got[:N_DYN], x[:N_DYN])  # the others left as they are
+
+
 def test_the_first_stage_is_predicted_by_the_step_before_carried_on():
     # the cubic Hermite interpolant of a step is exact for a cubic, on the step and past it
     from numba import njit
