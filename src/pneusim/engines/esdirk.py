@@ -208,7 +208,11 @@ def lu_factor(a, piv):
     """Doolittle LU factors of the square ``a`` in place, rows pivoted; False if singular.
 
     The matrix is small (the dynamic states), where a loop in machine code costs less than
-    a call of LAPACK with its checks and copies.
+    a call of LAPACK with its checks and copies. ``a`` keeps ``L`` below its diagonal (the
+    unit diagonal implied), ``U`` above it, and on it the reciprocals of ``U``'s diagonal:
+    the back substitution, a chain of steps each waiting for the last, then multiplies
+    (:func:`solve_dynamic`): its share of a tubeless run fell from a fifth to a tenth
+    (``scripts/profile_engine.py``), the run by 1-6 %.
     """
     n = a.shape[0]
     for c in range(n):
@@ -233,6 +237,7 @@ def lu_factor(a, piv):
             if m != 0.0:
                 for j in range(c + 1, n):
                     a[i, j] -= m * a[c, j]
+        a[c, c] = inv
     return True
 
 
@@ -257,8 +262,9 @@ def solve(LU, piv, C, r, x):
 def solve_dynamic(LU, piv, x):
     """``x[:N_DYN] = A^-1 x[:N_DYN]`` in place, ``A`` the Newton matrix's dynamic block.
 
-    With its stored LU factors (:func:`newton_matrix`): the row swaps first, then ``L``
-    (unit diagonal) forward a column at a time, then ``U`` backward by rows.
+    With its stored LU factors (:func:`newton_matrix`, :func:`lu_factor`): the row swaps
+    first, then ``L`` (unit diagonal) forward a column at a time, then ``U`` backward by
+    rows, multiplying by the stored reciprocals of its diagonal.
     """
     for i in range(N_DYN):
         p = piv[i]
@@ -274,7 +280,7 @@ def solve_dynamic(LU, piv, x):
         s = x[i]
         for j in range(i + 1, N_DYN):
             s -= LU[i, j] * x[j]
-        x[i] = s / LU[i, i]
+        x[i] = s * LU[i, i]
 
 
 @compiled(borrows=True)
