@@ -200,12 +200,12 @@ def test_a_quiet_step_costs_its_implicit_stages_and_without_tubes_nothing_more(t
     # slope is evaluated, and the waves' slopes differenced there (four). The run's start:
     # the slope (and with tubes its waves' slopes) and the Jacobian.
     from pneusim.engines import integrate
-    from pneusim.model.layout import N_DYN
+    from pneusim.engines.esdirk import JACOBIAN_EVALS
 
     system = pneusim.System().with_overrides({"tube.L_t": tube})
     task = Scenario("quiet", (Step("hold", "dwell", valve=0.0, duration=0.5),))
     run = integrate(system, task, pneusim.SolverOptions(), record=False)
-    start = (2 if tube else 1) + N_DYN * run.n_jev
+    start = (2 if tube else 1) + JACOBIAN_EVALS * run.n_jev
     assert (run.n_rejected, run.n_jev) == (0, 1)
     assert run.n_fev == start + per_step * run.n_steps
 

@@ -144,6 +144,41 @@ def test_the_quadratures_are_set_where_the_full_block_iteration_would_end():
         np.testing.assert_array_equal(got[:N_DYN], x[:N_DYN])  # the others left as they are
 
 
+def test_the_jacobian_differences_the_spools_speed_with_the_pistons_and_loses_nothing():
+    # One evaluation perturbs both speeds: the spool's enters only the spool's two rows,
+    # which depend on no other state but the spool's position, so every entry is the one
+    # a column of its own gives, to the bit. Checked where both bodies move (the model's
+    # Python, the engine's own differencing code).
+    from pneusim.engines import esdirk, rules
+    from pneusim.engines.setup import set_up
+    from pneusim.model import assembly
+    from pneusim.model.layout import I_V, I_VS, N_DYN, NO, NY
+
+    system = pneusim.System().with_overrides({"tube.L_t": 0.0})
+    task = pneusim.reference_task(False)
+    res = pneusim.simulate(system, task, pneusim.SolverOptions(rtol=1e-6))
+    rows = res.rows
+    moving = np.flatnonzero((np.abs(rows.y[:, I_VS]) > 1e-3) & (np.abs(rows.y[:, I_V]) > 1e-3))
+    assert moving.size > 0
+    setup = set_up(system, task, pneusim.SolverOptions(rtol=1e-6))
+    k, scale = setup.k, setup.fd_scale
+    ht, hw = np.zeros(1), np.zeros((1, 5))
+    for r in moving[:: max(1, moving.size // 5)]:
+        t, y, d = float(rows.t[r]), rows.y[r].copy(), rows.d[r].copy()
+        f0, out = np.empty(NY), np.empty(NO)
+        assembly.evaluate_from(t, y, k, d, ht, hw, 1, f0, out, np.nan, np.nan)
+        J = np.full((NY, NY), np.nan)
+        esdirk.jacobian.py_func(t, y, f0, k, d, ht, hw, 1, scale, J, np.empty(NY),
+                                np.empty(NY), np.empty(NO), np.full(2, np.nan))
+        for j in range(N_DYN):  # a column of its own, as the difference used to be made
+            yp, dy = y.copy(), np.empty(NY)
+            hj = rules.fd_step(y[j], scale[j])
+            yp[j] += hj
+            assembly.evaluate_from(t, yp, k, d, ht, hw, 1, dy, out, np.nan, np.nan)
+            np.testing.assert_array_equal(J[:, j], (dy - f0) / hj)
+        assert np.any(J[:, I_VS] != 0.0)
+
+
 def test_the_first_stage_is_predicted_by_the_step_before_carried_on():
     # the cubic Hermite interpolant of a step is exact for a cubic, on the step and past it
     from numba import njit

@@ -396,7 +396,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             if not jacobian_modes_hold(sv, d):
                 esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
                 keep_jacobian_modes(sv, d)
-                n_fev += N_DYN
+                n_fev += esdirk.JACOBIAN_EVALS
                 n_jev += 1
                 fresh = True
                 h_matrix = -1.0
@@ -473,7 +473,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                         n_fev += 1
                         f0_deduced = False
                     esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
-                    n_fev += N_DYN
+                    n_fev += esdirk.JACOBIAN_EVALS
                     n_jev += 1
                     fresh = True
                 else:
@@ -623,7 +623,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     n_fev += 1
                     f0_deduced = False
                 esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
-                n_fev += N_DYN
+                n_fev += esdirk.JACOBIAN_EVALS
                 n_jev += 1
                 fresh = True
                 h_matrix = -1.0

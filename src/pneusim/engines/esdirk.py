@@ -65,7 +65,13 @@ from typing import NamedTuple
 import numpy as np
 
 from ..model import assembly
-from ..model.layout import N_DYN, NY, keep_resting_positions
+from ..model.layout import (
+    JACOBIAN_PAIR,
+    JACOBIAN_PAIR_ROWS,
+    N_DYN,
+    NY,
+    keep_resting_positions,
+)
 from ..model.tubes import hermite_basis
 from . import rules
 from .cache import compiled
@@ -169,17 +175,39 @@ def evaluation(t, y, k, d, ht, hw, hn, f, out, pv):
 def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv):
     """Forward-difference Jacobian of the right-hand side over the feedback states.
 
-    The tubes' nodes of every difference start from ``pv`` (left as it is).
+    ``f0`` must be the slope at ``(t, y)``. The tubes' nodes of every difference start from
+    ``pv`` (left as it is). The two states of :data:`~pneusim.model.layout.JACOBIAN_PAIR`
+    (the piston's and the spool's speed) are differenced by one evaluation, each column
+    read off its own rows: the same numbers as two evaluations would give
+    (:data:`JACOBIAN_EVALS` in all).
     """
+    host, guest = JACOBIAN_PAIR
     for j in range(NY):
         yp[j] = y[j]
     for j in range(N_DYN):
+        if j == guest:  # with its host, below
+            continue
         hj = rules.fd_step(y[j], scale[j])
         yp[j] = y[j] + hj
+        hg = 0.0
+        if j == host:
+            hg = rules.fd_step(y[guest], scale[guest])
+            yp[guest] = y[guest] + hg
         assembly.evaluate_from(t, yp, k, d, ht, hw, hn, dy, out, pv[0], pv[1])
         for i in range(NY):
             J[i, j] = (dy[i] - f0[i]) / hj
         yp[j] = y[j]
+        if j == host:
+            for i in range(NY):
+                J[i, guest] = 0.0
+            for i in JACOBIAN_PAIR_ROWS:
+                J[i, guest] = (dy[i] - f0[i]) / hg
+                J[i, host] = 0.0
+            yp[guest] = y[guest]
+
+
+JACOBIAN_EVALS = N_DYN - 1
+"""Evaluations of the right-hand side a Jacobian takes (:func:`jacobian`)."""
 
 
 @compiled(borrows=True)

@@ -65,6 +65,14 @@ NY = len(STATES)
  I_Q2) = range(NY)
 N_DYN = 8
 """The states that feed back (rows 0-7); the quadratures (rows 8 on) enter no derivative."""
+JACOBIAN_PAIR = (I_V, I_VS)
+"""Two feedback states whose Jacobian columns one difference gives: the spool's speed
+(the second) enters only the rows :data:`JACOBIAN_PAIR_ROWS`, the spool's own (its
+position's rate, its acceleration), which depend on no state but the spool's position and
+speed; so the piston's speed (the first) is nought in them and the spool's speed
+elsewhere (:func:`pneusim.engines.esdirk.jacobian`)."""
+JACOBIAN_PAIR_ROWS = (I_XS, I_VS)
+"""The rows of the second state of :data:`JACOBIAN_PAIR`."""
 
 DISCRETE: tuple[tuple[str, str], ...] = (
     ("piston_mode", "piston friction mode (pneusim.model.friction: held, band, slip, locked)"),
