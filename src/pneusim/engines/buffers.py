@@ -181,8 +181,8 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
                 yp, pv):
     """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite).
 
-    Room for :func:`rows_due` rows is made first (:func:`record_to`). Returns
-    ``(nrec, n_out)``.
+    Room for :func:`rows_due` rows must have been made (:func:`room_for_rows`, called by
+    the integrator's loop itself). Returns ``(nrec, n_out)``.
     """
     while n_out * dt_out <= t_b:
         tg = n_out * dt_out
@@ -193,16 +193,3 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
             nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, pv)
         n_out += 1
     return nrec, n_out
-
-
-@compiled()
-def record_to(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec, nrec,
-              yp, pv):
-    """:func:`record_span` with room made for its rows first; ``(rec, nrec, n_out)``.
-
-    The one caller of the recorders that may grow the records, so that they borrow.
-    """
-    rec = room_for_rows(rec, nrec, nrec + rows_due(t_b, dt_out, n_out))
-    nrec, n_out = record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
-                              rec, nrec, yp, pv)
-    return rec, nrec, n_out

@@ -53,10 +53,11 @@ from . import esdirk, rules
 from .buffers import (
     fill_outputs,
     record,
-    record_to,
+    record_span,
     restart_waves,
     room_for_rows,
     room_for_waves,
+    rows_due,
     store_waves,
 )
 from .cache import compiled, entry_point, ready, recovering
@@ -303,7 +304,11 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     one call, not two (a call costs some microseconds: its arguments unboxed, its scratch
     arrays made).
 
-    ``record_rows``: record the output grid's points the steps pass (:func:`record_to`).
+    ``record_rows``: record the output grid's points the steps pass
+    (:func:`~pneusim.engines.buffers.record_span`, room made first: the records' one
+    function that counts references, :func:`~pneusim.engines.buffers.room_for_rows`, is
+    called with only them, not the recorder's twenty arguments, whose references an
+    array-counting call takes and gives back, an atomic operation each).
 
     ``task``: :data:`INTEGRATE`; :data:`RECORD_HERE`, record the present point (when rows
     are kept and it is not recorded already) and return; or :data:`EVALUATE_ROWS`, evaluate
@@ -570,8 +575,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     copy_state(ye, y_fail)
                     break
                 if record_rows and n_out * dt_out <= te:
-                    rec, nrec, n_out = record_to(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                               dt_out, n_out, rec, nrec, yp, pv)
+                    rec = room_for_rows(rec, nrec, nrec + rows_due(te, dt_out, n_out))
+                    nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                              dt_out, n_out, rec, nrec, yp, pv)
                 if k.has_tube:
                     if hn == ht.size:
                         ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
@@ -593,8 +599,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 continue
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
             if record_rows and n_out * dt_out <= t1:
-                rec, nrec, n_out = record_to(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
-                                             dt_out, n_out, rec, nrec, yp, pv)
+                rec = room_for_rows(rec, nrec, nrec + rows_due(t1, dt_out, n_out))
+                nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                          dt_out, n_out, rec, nrec, yp, pv)
             if k.has_tube:
                 if hn == ht.size:
                     ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
