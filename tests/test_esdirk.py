@@ -168,8 +168,10 @@ def test_the_jacobian_differences_the_spools_speed_with_the_pistons_and_loses_no
         f0, out = np.empty(NY), np.empty(NO)
         assembly.evaluate_from(t, y, k, d, ht, hw, 1, f0, out, np.nan, np.nan)
         J = np.full((NY, NY), np.nan)
-        esdirk.jacobian.py_func(t, y, f0, k, d, ht, hw, 1, scale, J, np.empty(NY),
-                                np.empty(NY), np.empty(NO), np.full(2, np.nan))
+        made = esdirk.jacobian.py_func(t, y, f0, False, k, d, ht, hw, 1, scale, J,
+                                       np.empty(NY), np.empty(NY), np.empty(NO),
+                                       np.full(2, np.nan))
+        assert made == esdirk.JACOBIAN_EVALS == N_DYN - 1
         for j in range(N_DYN):  # a column of its own, as the difference used to be made
             yp, dy = y.copy(), np.empty(NY)
             hj = rules.fd_step(y[j], scale[j])

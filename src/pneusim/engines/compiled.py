@@ -399,9 +399,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             # command); at a controller's sample or a new step that only set the valve, the
             # last one holds (Newton asks for a new one if it fails)
             if not jacobian_modes_hold(sv, d):
-                esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
+                n_fev += esdirk.jacobian(t, y, f0, f0_deduced, k, d, ht, hw, hn, scale, J, yp,
+                                         dy, out, pv)  # f0 just evaluated: not deduced
                 keep_jacobian_modes(sv, d)
-                n_fev += esdirk.JACOBIAN_EVALS
                 n_jev += 1
                 fresh = True
                 h_matrix = -1.0
@@ -473,12 +473,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 n_rej += 1
                 iv[J_NNEWT] += 1
                 if not fresh:
-                    if f0_deduced:  # the differences need the slope itself
-                        esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
-                        n_fev += 1
-                        f0_deduced = False
-                    esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
-                    n_fev += esdirk.JACOBIAN_EVALS
+                    n_fev += esdirk.jacobian(t, y, f0, f0_deduced, k, d, ht, hw, hn, scale, J,
+                                             yp, dy, out, pv)
+                    f0_deduced = False
                     n_jev += 1
                     fresh = True
                 else:
@@ -625,12 +622,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             fresh = False
             f0_deduced = not k.has_tube
             if iters > slow_newton * (n_st - 1):
-                if f0_deduced:  # the differences need the slope itself
-                    esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
-                    n_fev += 1
-                    f0_deduced = False
-                esdirk.jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv)
-                n_fev += esdirk.JACOBIAN_EVALS
+                n_fev += esdirk.jacobian(t, y, f0, f0_deduced, k, d, ht, hw, hn, scale, J, yp,
+                                         dy, out, pv)
+                f0_deduced = False
                 n_jev += 1
                 fresh = True
                 h_matrix = -1.0

@@ -172,15 +172,19 @@ def evaluation(t, y, k, d, ht, hw, hn, f, out, pv):
 
 
 @compiled(borrows=True)
-def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv):
+def jacobian(t, y, f0, deduced, k, d, ht, hw, hn, scale, J, yp, dy, out, pv):
     """Forward-difference Jacobian of the right-hand side over the feedback states.
 
-    ``f0`` must be the slope at ``(t, y)``. The tubes' nodes of every difference start from
-    ``pv`` (left as it is). The two states of :data:`~pneusim.model.layout.JACOBIAN_PAIR`
-    (the piston's and the spool's speed) are differenced by one evaluation, each column
-    read off its own rows: the same numbers as two evaluations would give
-    (:data:`JACOBIAN_EVALS` in all).
+    The differences are taken against the slope ``f0`` at ``(t, y)``; where it is a stage's
+    slope from its own equation (``deduced``), it is evaluated there first (:func:`slope`,
+    into ``f0``). The tubes' nodes of every difference start from ``pv`` (left as it is).
+    The two states of :data:`~pneusim.model.layout.JACOBIAN_PAIR` (the piston's and the
+    spool's speed) are differenced by one evaluation, each column read off its own rows:
+    the same numbers as two evaluations would give (:data:`JACOBIAN_EVALS` in all).
+    Returns the evaluations made.
     """
+    if deduced:
+        slope(t, y, k, d, ht, hw, hn, f0, out, pv)
     host, guest = JACOBIAN_PAIR
     for j in range(NY):
         yp[j] = y[j]
@@ -204,6 +208,7 @@ def jacobian(t, y, f0, k, d, ht, hw, hn, scale, J, yp, dy, out, pv):
                 J[i, guest] = (dy[i] - f0[i]) / hg
                 J[i, host] = 0.0
             yp[guest] = y[guest]
+    return JACOBIAN_EVALS + 1 if deduced else JACOBIAN_EVALS
 
 
 JACOBIAN_EVALS = N_DYN - 1
