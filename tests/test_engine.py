@@ -331,3 +331,14 @@ def test_reading_the_series_calls_the_entry_point_the_run_was_compiled_for():
     for task in (pneusim.reference_task(True), pneusim.reference_task(False)):
         assert len(pneusim.simulate(scenario=task).timeseries) > 1000
     assert len(compiled.integrate_span.signatures) == 1
+    # nor any function inside it twice (a constant argument, False or a Python int, has
+    # numba compile a function once more for its literal value: seconds each). The session
+    # compiled the engine in a process of its own (conftest): what it compiled is in the
+    # cache's index of each function, one entry per signature.
+    from pneusim.engines.cache import DISPATCHERS
+
+    cached = {d.py_func.__qualname__: d._cache._cache_file._load_index()
+              for d in DISPATCHERS if getattr(d._cache, "_cache_file", None) is not None}
+    assert cached["jacobian"] and cached["newton"]
+    twice = {name: len(index) for name, index in cached.items() if len(index) > 1}
+    assert not twice, twice

@@ -87,6 +87,10 @@ PAUSED = -1
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
 NO_COMMAND = (False, 0.0, 0)
 """The ``command`` of a call of :func:`integrate_span` that sets none."""
+EVALUATED = np.bool_(False)
+"""What a slope just evaluated tells :func:`pneusim.engines.esdirk.jacobian` (``deduced``):
+a numpy bool, which numba types as ``bool``; ``False`` itself would be typed as a constant,
+and the Jacobian compiled a second time for it."""
 NO_CONDITION = (-1, 0.0, 0.0, False)
 """The ``cond`` of a call of :func:`integrate_span` that watches none."""
 INTEGRATE, RECORD_HERE, EVALUATE_ROWS = 0, 1, 2
@@ -389,7 +393,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 continue
             # --- (re)start: slope, Jacobian and event values at the present point ---
             esdirk.slope(t, y, k, d, ht, hw, hn, f0, out, pv)
-            f0_deduced = False
+            f0_deduced = EVALUATED
             if k.has_tube:  # the waves' slopes from here on, in the present modes
                 history_row(RESTART, t, y, f0, rules.slope_step(h, t), k, d, ht, hw, hn, out,
                             waves, yp, dy, wp, pv)
@@ -400,7 +404,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             # last one holds (Newton asks for a new one if it fails)
             if not jacobian_modes_hold(sv, d):
                 n_fev += esdirk.jacobian(t, y, f0, f0_deduced, k, d, ht, hw, hn, scale, J, yp,
-                                         dy, out, pv)  # f0 just evaluated: not deduced
+                                         dy, out, pv)
                 keep_jacobian_modes(sv, d)
                 n_jev += 1
                 fresh = True
