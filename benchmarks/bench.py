@@ -39,12 +39,7 @@ KEYS = ("extension_time_s", "retraction_time_s", "supply_air_kg")
 
 def best_time(fn, repeat: int) -> tuple[float, object]:
     """Best wall time of ``repeat`` calls (after one warm-up call) and the last result."""
-    out = fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
+    (best,), (out,) = best_times([fn], repeat)
     return best, out
 
 
