@@ -555,13 +555,18 @@ def main() -> None:
         dt, (fig, steps, nfev) = best(lambda r=rtol: lean_run("LSODA", r), max(1, repeat - 1))
         rows.append(("lean scipy LSODA", rtol, dt, steps, nfev, error(fig, tight)))
         rows += pneusim_rows(rtol, tight, repeat)
+    for rtol in BETWEEN:
+        rows += pneusim_rows(rtol, tight, repeat)
     table = print_table(rows)
     print("\n".join(notes))
     print(matched_accuracy(table))
     print(f"load average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-ENGINE_RUNS = ("pneusim engine", "engine esdirk3", "engine esdirk4")
+BETWEEN = (1e-5, 1e-7, 1e-9)
+"""Tolerances between the peer's at which pneusim is run as well: the accuracy a user wants
+is reached at whatever rtol reaches it, and the matched-accuracy lines choose from all."""
+ENGINE_RUNS = ("pneusim engine", "engine esdirk3", "engine esdirk4", "engine bdf")
 """The bare engine's rows of the table (each of its integrators), compared at matched
 accuracy."""
 

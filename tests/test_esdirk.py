@@ -31,12 +31,16 @@ def stability(z, A, b):
 
 
 def test_every_scheme_is_offered_as_an_option():
-    assert set(OPTION_SCHEMES) == set(SCHEMES) == set(ORDERS)
+    from pneusim.engines.compiled import SCHEMES as ENGINE_SCHEMES
+
+    assert set(SCHEMES) == set(ORDERS)
+    assert set(OPTION_SCHEMES) == set(ENGINE_SCHEMES) == set(SCHEMES) | {"bdf"}
 
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
 def test_a_tableau_has_its_orders_and_shape(name):
-    A, e, c, gamma, exponent, _ = SCHEMES[name]
+    A, e, c, gamma, exponent, _, ndf = SCHEMES[name]
+    assert ndf.shape == (3, 0)  # an ESDIRK, not the NDF
     order, embedded = ORDERS[name]
     b = A[-1]
     d = b - e
@@ -63,7 +67,7 @@ def test_each_scheme_is_stable_on_the_imaginary_axis_and_l_stable(name):
     assert abs(stability(-1e8, A, b)) < 1e-6
 
 
-@pytest.mark.parametrize("name", sorted(SCHEMES))
+@pytest.mark.parametrize("name", sorted(OPTION_SCHEMES))
 def test_each_scheme_matches_the_reference_path(name):
     # a tubeless cycle, with stick-slip friction, stops and the condition of each stroke
     system = pneusim.System().with_overrides({"tube.L_t": 0.0})
@@ -203,7 +207,7 @@ def test_the_first_stage_is_predicted_by_the_step_before_carried_on():
         assert out[0] == pytest.approx(cubic(1.0 + s * h)[0], rel=1e-13)
 
 
-@pytest.mark.parametrize("name", sorted(SCHEMES))
+@pytest.mark.parametrize("name", sorted(OPTION_SCHEMES))
 def test_newton_does_not_fail_while_an_exhausted_chamber_breathes_near_ambient(name):
     # After a retraction the cap chamber's dead volume breathes out through the open exhaust
     # a pascal above ambient: a time constant of about 50 us against steps of milliseconds.

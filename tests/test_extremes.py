@@ -132,7 +132,7 @@ def test_the_default_engine_runs_the_reference_task_with_near_zero_dead_volumes(
         assert fast[key] == pytest.approx(ref[key], rel=2e-5), key
 
 
-@pytest.mark.parametrize("scheme", ["trbdf2", "esdirk3", "esdirk4"])
+@pytest.mark.parametrize("scheme", ["trbdf2", "esdirk3", "esdirk4", "bdf"])
 def test_a_tiny_dead_volume_behind_a_short_tube_keeps_its_air_balance(scheme):
     # A 1e-9 m^3 dead volume behind a 1 cm tube, polytropic: held only to the whole
     # cylinder's air, esdirk3 ended this cycle with a tube holding -0.17 % of the cylinder's

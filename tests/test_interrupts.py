@@ -163,12 +163,15 @@ def test_a_run_that_outlasts_its_budget_ends_with_a_diagnosis(engine):
     assert 0.0 < info.value.t < 600.0
 
 
-def test_where_the_compiled_calls_pause_does_not_change_the_results(monkeypatch):
+@pytest.mark.parametrize("scheme", ["trbdf2", "bdf"])
+def test_where_the_compiled_calls_pause_does_not_change_the_results(monkeypatch, scheme):
+    # the NDF's differences, order and step count are carried across the calls too
     runs = {}
+    options = pneusim.SolverOptions(scheme=scheme)
     for chunk in (10**9, 7):
         monkeypatch.setattr(compiled_engine, "CHUNK", chunk)
         runs[chunk] = [pneusim.simulate(pneusim.System().with_overrides(over),
-                                        pneusim.reference_task(bridging))
+                                        pneusim.reference_task(bridging), options)
                        for over in ({}, {"tube.L_t": 0.0}) for bridging in (False, True)]
     for a, b in zip(runs[10**9], runs[7], strict=True):
         assert np.array_equal(a.timeseries.to_numpy(), b.timeseries.to_numpy())

@@ -49,7 +49,7 @@ from ..model.layout import (
     tolerance_weights,
 )
 from ..model.tubes import HISTORY_BLOCKS, history_misfit
-from . import esdirk, rules
+from . import esdirk, ndf, rules
 from .buffers import (
     fill_outputs,
     record,
@@ -70,7 +70,8 @@ N_EV = 2 * friction.N_EVENTS + 1
 OK = STATE_OK
 
 # Slots of the float and integer run-state vectors kept between calls of integrate_span.
-S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV, S_MEASURE = range(9)
+(S_T, S_H, S_TLAST, S_TAU_KEEP, S_TFAIL, S_TBOUND, S_HMATRIX, S_HPREV, S_HD,
+ S_MEASURE) = range(10)
 N_MEASURE = 4
 """Slots from ``S_MEASURE`` on: what a controller's sensors read in the present state,
 ``(x, v, P1, P2)`` (:func:`pneusim.model.assembly.measure`), kept by every call that
@@ -81,8 +82,8 @@ N_JMODES = len(JACOBIAN_MODES)
 (:data:`~pneusim.model.layout.JACOBIAN_MODES`)."""
 N_S = S_JMODES + N_JMODES
 (J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
- J_RESUME, J_NNEWT, J_F0_DEDUCED) = range(13)
-N_J = 13
+ J_RESUME, J_NNEWT, J_F0_DEDUCED, J_ORDER, J_NEQUAL) = range(15)
+N_J = 15
 PAUSED = -1
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
 NO_COMMAND = (False, 0.0, 0)
@@ -93,6 +94,8 @@ a numpy bool, which numba types as ``bool``; ``False`` itself would be typed as 
 and the Jacobian compiled a second time for it."""
 NO_CONDITION = (-1, 0.0, 0.0, False)
 """The ``cond`` of a call of :func:`integrate_span` that watches none."""
+SCHEMES = {**esdirk.SCHEMES, "bdf": ndf.SCHEME}
+"""The integrators by the name ``solver.scheme`` gives them: the ESDIRKs and the NDF."""
 INTEGRATE, RECORD_HERE, EVALUATE_ROWS = 0, 1, 2
 """What a call of :func:`integrate_span` does (its ``task``): integrate; record the present
 point; evaluate the recorded rows' outputs."""
@@ -340,10 +343,11 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     n_rej = iv[J_NREJ]
     same_time = iv[J_SAME]
     rtol, atol, scale, max_step, dt_out, max_steps = tol
-    A, e_w, c_st, gamma, exponent, slow_newton = scheme
+    A, e_w, c_st, gamma, exponent, slow_newton, ndf_t = scheme
+    is_ndf = ndf_t.shape[1] > 0  # the variable-order NDF (ndf), not an ESDIRK
     n_st = c_st.size
     sig, sign, thr, level = cond
-    f0, J, LU, piv, C, g_old, pv, prev = carry
+    f0, J, LU, piv, C, g_old, pv, prev, D = carry
     if task == RECORD_HERE:
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
             rec = room_for_rows(rec, nrec, nrec + 1)
@@ -372,6 +376,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     waves = np.empty(2 * nw)  # the waves sent at one time, then their slopes
     wp = np.empty(nw)
     w_st = np.empty((n_st, nw))  # the waves sent at each stage
+    R = np.empty((ndf.MAX_ORDER + 1, ndf.MAX_ORDER + 1))  # the NDF's rescaling scratch
+    U = np.empty((ndf.MAX_ORDER + 1, ndf.MAX_ORDER + 1))
+    T = np.empty((ndf.MAX_ORDER + 1, NY))
     if command[0]:
         assembly.set_commands(t, y, d, k, command[1], command[2])
     status = OK
@@ -380,8 +387,12 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     iv[J_RESUME] = 0
     fresh = iv[J_FRESH] == 1
     f0_deduced = iv[J_F0_DEDUCED] == 1  # f0 is the last step's last stage slope (below)
-    h_matrix = sv[S_HMATRIX]
+    gh_matrix = sv[S_HMATRIX]
     h_prev = sv[S_HPREV]
+    h_d = sv[S_HD]  # the NDF's: the step its differences D are kept for, their order and
+    order = iv[J_ORDER]  # how many steps have been that long since the order was chosen
+    n_equal = iv[J_NEQUAL]
+    safety = 1.0  # the NDF's step factor's, from the last step's Newton iterations
     t_bound = sv[S_TBOUND]
     while t < t_end and not hit and status == OK:
         if resume:  # go on where the last call paused, with the integrator's state kept
@@ -408,8 +419,13 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 keep_jacobian_modes(sv, d)
                 n_jev += 1
                 fresh = True
-                h_matrix = -1.0
+                gh_matrix = -1.0
             h_prev = 0.0  # no step before this one to predict from
+            if is_ndf:  # order 1 from the slope here
+                ndf.start(y, f0, h, D)
+                h_d = h
+                order = 1
+                n_equal = 0
             for i in range(NY):
                 prev[2, i] = f0[i]
             events(y, k, d, sig, sign, thr, g_old)
@@ -428,10 +444,17 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 sv[S_TFAIL] = t
                 copy_state(y, y_fail)
                 break
-            gh = gamma * h
+            if is_ndf:
+                if h != h_d:  # the differences rescaled to the step about to be tried
+                    ndf.rescale(D, order, h / h_d, R, U, T)
+                    h_d = h
+                    n_equal = 0
+                gh = h / ndf_t[1, order]
+            else:
+                gh = gamma * h
             ok = True
-            if h != h_matrix:
-                h_matrix = h
+            if gh != gh_matrix:
+                gh_matrix = gh
                 # a singular matrix is handled as a failed Newton, below
                 ok = esdirk.newton_matrix(J, gh, LU, piv, C)
             # --- the stages: K_0 = f0, then Z_i = B_i + gh f(Z_i) by Newton, with
@@ -442,13 +465,24 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             tolerance_weights(y, y, k, rtol, atol, wt)
             for i in range(NY):
                 K[0, i] = f0[i]
-            if 0.0 < h <= 2.0 * h_prev:
+            iters = 0
+            if is_ndf:  # --- the NDF's one corrector (ndf), from its predictor (in est) ---
+                ndf.predict(D, order, ndf_t, est, b)
+                for i in range(NY):
+                    z[i] = est[i]
+                if ok:
+                    ok, iters = esdirk.newton(t + h, z, b, gh, k, d, ht, hw, hn, LU, piv, C,
+                                              wt, fz, out, delta, pv)
+                    n_fev += iters
+                if ok:
+                    for i in range(NY):
+                        K[1, i] = (z[i] - b[i]) / gh
+            elif 0.0 < h <= 2.0 * h_prev:
                 esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, z)
             else:
                 for i in range(NY):
                     z[i] = y[i] + c_st[1] * h * f0[i]
-            iters = 0
-            for st in range(1, n_st):
+            for st in range(1, n_st if not is_ndf else 1):
                 if not ok:
                     break
                 cq = (c_st[st] / c_st[st - 1]) ** 2 if st > 1 else 0.0
@@ -484,7 +518,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     fresh = True
                 else:
                     h *= 0.25
-                h_matrix = -1.0
+                gh_matrix = -1.0
                 continue
             for i in range(NY):  # stiffly accurate: the step's end is the last stage
                 y1[i] = z[i]
@@ -495,20 +529,30 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             else:  # the last stage's, from its own equation: no evaluation (esdirk)
                 for i in range(NY):
                     f1[i] = K[n_st - 1, i]
-            # --- error norm: h sum_j e_j K_j (the last one the slope at the step's end),
-            # filtered through the Newton matrix, weighted by the tolerances ---
-            for i in range(NY):
-                s_i = e_w[n_st - 1] * f1[i]
-                for j in range(n_st - 1):
-                    s_i += e_w[j] * K[j, i]
-                est[i] = h * s_i
-            esdirk.solve(LU, piv, C, est, err)
             tolerance_weights(y, y1, k, rtol, atol, wt)
-            en = esdirk.wnorm(err, wt)
-            if not math.isfinite(en):
-                en = 1e10
-            fac = 0.9 * en ** (-exponent) if en > 0.0 else 5.0
-            fac = min(5.0, max(0.2, fac))
+            if is_ndf:  # --- error norm: E_q d (ndf), d (in err) the corrector's change ---
+                for i in range(NY):
+                    err[i] = y1[i] - est[i]
+                en = ndf.scaled_norm(ndf_t[2, order], err, wt)
+                if not math.isfinite(en):
+                    en = 1e10
+                safety = 0.9 * (2 * esdirk.NEWTON_MAXIT + 1) / (2 * esdirk.NEWTON_MAXIT
+                                                                 + iters)
+                fac = safety * en ** (-1.0 / (order + 1)) if en > 0.0 else ndf.MAX_FACTOR
+                fac = max(ndf.MIN_FACTOR, fac)
+            else:  # --- error norm: h sum_j e_j K_j (the last one the slope at the step's
+                # end), filtered through the Newton matrix, weighted by the tolerances ---
+                for i in range(NY):
+                    s_i = e_w[n_st - 1] * f1[i]
+                    for j in range(n_st - 1):
+                        s_i += e_w[j] * K[j, i]
+                    est[i] = h * s_i
+                esdirk.solve(LU, piv, C, est, err)
+                en = esdirk.wnorm(err, wt)
+                if not math.isfinite(en):
+                    en = 1e10
+                fac = 0.9 * en ** (-exponent) if en > 0.0 else 5.0
+                fac = min(5.0, max(0.2, fac))
             if en > 1.0:
                 n_rej += 1
                 h *= fac
@@ -625,13 +669,20 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 g_old[e] = g_new[e]
             fresh = False
             f0_deduced = not k.has_tube
+            if is_ndf:  # the differences after the step; the order and step may change
+                ndf.update(D, order, err)
+                n_equal += 1
+                fac = 1.0
+                if n_equal > order:
+                    order, fac = ndf.choose_order(D, order, ndf_t, wt, en, safety)
+                    n_equal = 0
             if iters > slow_newton * (n_st - 1):
                 n_fev += esdirk.jacobian(t, y, f0, f0_deduced, k, d, ht, hw, hn, scale, J, yp,
                                          dy, out, pv)
                 f0_deduced = False
                 n_jev += 1
                 fresh = True
-                h_matrix = -1.0
+                gh_matrix = -1.0
             if not 1.0 <= fac <= 1.2:  # a step a little longer is not worth a new matrix
                 h *= fac
             if t >= t_bound:
@@ -640,8 +691,11 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     sv[S_H] = h
     sv[S_TLAST] = t_last_event
     sv[S_TBOUND] = t_bound
-    sv[S_HMATRIX] = h_matrix
+    sv[S_HMATRIX] = gh_matrix
     sv[S_HPREV] = h_prev
+    sv[S_HD] = h_d
+    iv[J_ORDER] = order
+    iv[J_NEQUAL] = n_equal
     iv[J_FRESH] = 1 if fresh else 0
     iv[J_F0_DEDUCED] = 1 if f0_deduced else 0
     iv[J_HN] = hn
@@ -725,7 +779,7 @@ class CompiledRun:
         self.tol = Tolerances(float(setup.options.rtol), setup.atol, setup.fd_scale,
                               float(setup.max_step), float(setup.options.dt_out),
                               int(setup.options.max_steps))
-        self.scheme = esdirk.SCHEMES[setup.options.scheme]
+        self.scheme = SCHEMES[setup.options.scheme]
         self.guard = Guard()
         self._entries: dict[int, Any] = {}
         self._start()
@@ -775,7 +829,8 @@ class CompiledRun:
         self.y_fail = np.zeros(NY)
         self.carry = (np.empty(NY), np.zeros((NY, NY)), np.empty((N_DYN, N_DYN)),
                       np.zeros(N_DYN, dtype=np.int64), np.empty((N_DYN, NY - N_DYN)),
-                      np.empty(N_EV), np.full(2, np.nan), np.zeros((3, NY)))
+                      np.empty(N_EV), np.full(2, np.nan), np.zeros((3, NY)),
+                      np.zeros((ndf.ROWS, NY)))
         self.step_index = 0
         self.steps: list[StepRecord] = []
         self.samples: list[Sample] = []

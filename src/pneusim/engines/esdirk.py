@@ -97,6 +97,9 @@ class Scheme(NamedTuple):
     slow_newton: float
     """A step whose stages took more Newton iterations than this on average refreshes the
     Jacobian (chosen by measurement, per scheme)."""
+    ndf: np.ndarray
+    """The variable-order NDF's coefficients (:data:`pneusim.engines.ndf.TABLE`), when the
+    scheme is that integrator rather than an ESDIRK (whose table is empty, ``3 x 0``)."""
 
 
 def _scheme(rows: list[list[float]], d: list[float], c: list[float], p_embedded: int,
@@ -107,7 +110,7 @@ def _scheme(rows: list[list[float]], d: list[float], c: list[float], p_embedded:
     for i, row in enumerate(rows):
         A[i, :len(row)] = row
     return Scheme(A, A[-1] - np.asarray(d, dtype=float), np.asarray(c, dtype=float),
-                  float(A[-1, -1]), 1.0 / (p_embedded + 1), slow_newton)
+                  float(A[-1, -1]), 1.0 / (p_embedded + 1), slow_newton, np.zeros((3, 0)))
 
 
 _R2 = math.sqrt(2.0)

@@ -12,8 +12,8 @@ from ..params import Component, param
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853")
 """scipy's integration methods the scipy engine offers."""
 ENGINES = ("scipy", "compiled")
-SCHEMES = ("trbdf2", "esdirk3", "esdirk4")
-"""The compiled engine's integrators (:mod:`pneusim.engines.esdirk`)."""
+SCHEMES = ("trbdf2", "esdirk3", "esdirk4", "bdf")
+"""The compiled engine's integrators (:mod:`pneusim.engines.esdirk`, :mod:`pneusim.engines.ndf`)."""
 
 
 @dataclass(frozen=True)
@@ -27,8 +27,9 @@ class SolverOptions(Component):
     method: str = param("Radau", "-", "scipy integration method (engine scipy)",
                         choices=METHODS)
     scheme: str = param("trbdf2", "-", "the compiled engine's integrator: TR-BDF2 (order 2), "
-                        "ESDIRK3(2)4L[2]SA (order 3) or ESDIRK4(3)6L[2]SA (order 4; fewer "
-                        "steps at tight rtol; engine compiled)", choices=SCHEMES)
+                        "ESDIRK3(2)4L[2]SA (order 3), ESDIRK4(3)6L[2]SA (order 4; fewer "
+                        "steps at tight rtol) or the variable-order NDF of orders 1-5 "
+                        "(bdf); engine compiled", choices=SCHEMES)
     rtol: float = param(1e-6, "-", "relative tolerance (atol = rtol x typical state size)",
                         gt=0, lt=0.1)
     max_step: float = param(1e-2, "s", "largest integration step (also at most one tube "
