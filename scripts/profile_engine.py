@@ -48,6 +48,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rtol", type=float, default=1e-4)
     ap.add_argument("--tube", type=float, default=1.0, help="tube.L_t, m (0: no tubes)")
+    ap.add_argument("--scheme", default="trbdf2",
+                    help="solver.scheme, the compiled engine's integrator")
     ap.add_argument("--runs", type=int, default=300)
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--record", action="store_true",
@@ -63,7 +65,7 @@ def main() -> None:
 
     system = pneusim.System().with_overrides({"tube.L_t": args.tube})
     task = pneusim.reference_task(False)
-    options = pneusim.SolverOptions(rtol=args.rtol)
+    options = pneusim.SolverOptions(rtol=args.rtol, scheme=args.scheme)
     integrate(system, task, options, record=False)  # compiles
     addresses = {}
     for overload in compiled.integrate_span.overloads.values():
@@ -93,7 +95,8 @@ def main() -> None:
     counts = Counter(short_name(line.split(maxsplit=1)[1]) if len(line.split()) > 1
                      else "[unknown]" for line in script.splitlines() if line.strip())
     total = sum(counts.values())
-    print(f"reference task, tube.L_t = {args.tube:g} m, rtol {args.rtol:g}: {per_run * 1e3:.2f} "
+    print(f"reference task, tube.L_t = {args.tube:g} m, {args.scheme} at rtol {args.rtol:g}: "
+          f"{per_run * 1e3:.2f} "
           f"ms a run{', time series kept' if args.record else ''}, {run.n_steps} steps, "
           f"{run.n_fev} evaluations; {total} samples")
     for name, n in counts.most_common(args.top):

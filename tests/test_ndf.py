@@ -144,3 +144,15 @@ def test_the_ndf_is_cheaper_than_the_esdirks_at_a_tight_tolerance():
         err = max(abs(s[k] / ref.summary[k] - 1) for k in keys)
         assert err < 1e-6, (name, err)
     assert runs["bdf"].n_fev < 0.7 * min(runs["esdirk3"].n_fev, runs["esdirk4"].n_fev)
+
+
+def test_with_the_reference_tubes_it_matches_the_reference_path(reference_run):
+    # the waves' history and the tubes' rules hold for its steps as for the ESDIRKs'
+    # (measured: within 8e-6 of scipy's Radau, P1 within 401 Pa on the output grid)
+    ref = reference_run("scipy")
+    run = pneusim.simulate(options=pneusim.SolverOptions(rtol=1e-6, scheme="bdf"))
+    for key in ("extension_time_s", "retraction_time_s", "supply_air_kg"):
+        assert run.summary[key] == pytest.approx(ref.summary[key], rel=1e-4), key
+    both = ref.timeseries.merge(run.timeseries, on="t", suffixes=("_r", "_c"))
+    assert len(both) > 1000
+    assert np.abs(both.P1_r - both.P1_c).max() < 1e3  # Pa, of 7 bar

@@ -558,6 +558,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 h *= fac
                 continue
             # --- the tubes' waves may change only so much in one step (rules) ---
+            grow = np.inf  # and the next step may grow only so much for them
             if k.has_tube:
                 # out holds the outputs at t + h: the waves the tubes would send there.
                 sent_waves(t + h, k, ht, hw, hn, out, waves)
@@ -566,7 +567,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     n_rej += 1
                     h *= rules.wave_retry_factor(dw)
                     continue
-                fac = min(fac, rules.wave_growth(dw))
+                grow = rules.wave_growth(dw)
+                fac = min(fac, grow)
                 # the waves' slopes at the step's end, and how far the history's cubic
                 # over the step would miss the waves its stages sent
                 wave_slopes(t + h, y1, f1, -rules.slope_step(h, t + h), k, d, ht, hw, hn,
@@ -580,7 +582,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     n_rej += 1
                     h *= rules.misfit_factor(misfit)
                     continue
-                fac = min(fac, rules.misfit_factor(misfit))
+                grow = min(grow, rules.misfit_factor(misfit))
+                fac = min(fac, grow)
             # --- the new state must be one the model can go on from: if not, a shorter
             # step (a piston that overshot into a dead volume of 1 mm^3, say) ---
             status = state_problem(y1)
@@ -669,13 +672,15 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 g_old[e] = g_new[e]
             fresh = False
             f0_deduced = not k.has_tube
-            if is_ndf:  # the differences after the step; the order and step may change
+            if is_ndf:  # the differences after the step; the order and step change only
+                # after q + 1 equal steps (or where the tubes' waves want a shorter one)
                 ndf.update(D, order, err)
                 n_equal += 1
                 fac = 1.0
                 if n_equal > order:
                     order, fac = ndf.choose_order(D, order, ndf_t, wt, en, safety)
                     n_equal = 0
+                fac = min(fac, grow)
             if iters > slow_newton * (n_st - 1):
                 n_fev += esdirk.jacobian(t, y, f0, f0_deduced, k, d, ht, hw, hn, scale, J, yp,
                                          dy, out, pv)
