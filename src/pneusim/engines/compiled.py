@@ -466,34 +466,28 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             for i in range(NY):
                 K[0, i] = f0[i]
             iters = 0
-            if is_ndf:  # --- the NDF's one corrector (ndf), from its predictor (in est) ---
+            if is_ndf:  # the NDF's predictor (kept in est) and its corrector's b (ndf)
                 ndf.predict(D, order, ndf_t, est, b)
                 for i in range(NY):
                     z[i] = est[i]
-                if ok:
-                    ok, iters = esdirk.newton(t + h, z, b, gh, k, d, ht, hw, hn, LU, piv, C,
-                                              wt, fz, out, delta, pv)
-                    n_fev += iters
-                if ok:
-                    for i in range(NY):
-                        K[1, i] = (z[i] - b[i]) / gh
             elif 0.0 < h <= 2.0 * h_prev:
                 esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, z)
             else:
                 for i in range(NY):
                     z[i] = y[i] + c_st[1] * h * f0[i]
-            for st in range(1, n_st if not is_ndf else 1):
+            for st in range(1, n_st):  # the NDF's one "stage" is its corrector (c = 0, 1)
                 if not ok:
                     break
-                cq = (c_st[st] / c_st[st - 1]) ** 2 if st > 1 else 0.0
-                for i in range(NY):
-                    s_i = 0.0
-                    for j in range(st):
-                        s_i += A[st, j] * K[j, i]
-                    b[i] = y[i] + h * s_i
-                    if st > 1:
-                        z[i] = (y[i] + c_st[st] * h * prev[2, i]
-                                + (z[i] - y[i] - c_st[st - 1] * h * prev[2, i]) * cq)
+                if not is_ndf:  # B_i, and the predictor past the first stage
+                    cq = (c_st[st] / c_st[st - 1]) ** 2 if st > 1 else 0.0
+                    for i in range(NY):
+                        s_i = 0.0
+                        for j in range(st):
+                            s_i += A[st, j] * K[j, i]
+                        b[i] = y[i] + h * s_i
+                        if st > 1:
+                            z[i] = (y[i] + c_st[st] * h * prev[2, i]
+                                    + (z[i] - y[i] - c_st[st - 1] * h * prev[2, i]) * cq)
                 ok, it = esdirk.newton(t + c_st[st] * h, z, b, gh, k, d, ht, hw, hn, LU, piv,
                                        C, wt, fz, out, delta, pv)
                 iters += it
