@@ -532,8 +532,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     en = 1e10
                 safety = 0.9 * (2 * esdirk.NEWTON_MAXIT + 1) / (2 * esdirk.NEWTON_MAXIT
                                                                  + iters)
-                fac = safety * en ** (-1.0 / (order + 1)) if en > 0.0 else ndf.MAX_FACTOR
-                fac = max(ndf.MIN_FACTOR, fac)
+                # the factor of a retry (an accepted step's is the order choice's, below)
+                fac = max(ndf.MIN_FACTOR, safety * en ** (-1.0 / (order + 1))) if en > 1.0 \
+                    else 1.0
             else:  # --- error norm: h sum_j e_j K_j (the last one the slope at the step's
                 # end), filtered through the Newton matrix, weighted by the tolerances ---
                 for i in range(NY):

@@ -114,15 +114,17 @@ def rescale(D, order, factor, R, U, T):
 @compiled(borrows=True)
 def predict(D, order, table, yp, b):
     """The predictor ``yp = sum_{j<=q} D_j`` and the corrector's ``b = yp - psi``."""
-    alpha = table[1, order]
+    for i in range(yp.size):  # row by row: the inner loops run along D's rows
+        yp[i] = D[0, i]
+        b[i] = 0.0
+    for j in range(1, order + 1):
+        g = table[0, j]
+        for i in range(yp.size):
+            yp[i] += D[j, i]
+            b[i] += g * D[j, i]
+    r = 1.0 / table[1, order]
     for i in range(yp.size):
-        s = 0.0
-        psi = 0.0
-        for j in range(order + 1):
-            s += D[j, i]
-            psi += table[0, j] * D[j, i]
-        yp[i] = s
-        b[i] = s - psi / alpha
+        b[i] = yp[i] - b[i] * r
 
 
 @compiled(borrows=True)
