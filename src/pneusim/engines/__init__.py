@@ -9,9 +9,9 @@
   the same way on either engine;
 - :mod:`~pneusim.engines.scipy_engine`: the readable reference, scipy's integrators over the
   right-hand side in Python;
-- :mod:`~pneusim.engines.compiled`: the fast engine, the model and its own integrator
-  (:mod:`~pneusim.engines.esdirk`) compiled with numba, cached by
-  :mod:`~pneusim.engines.cache`.
+- :mod:`~pneusim.engines.compiled`: the fast engine, the model and its own integrators
+  (:mod:`~pneusim.engines.esdirk`, :mod:`~pneusim.engines.ndf`) compiled with numba,
+  cached by :mod:`~pneusim.engines.cache`.
 """
 
 from __future__ import annotations

@@ -6,9 +6,11 @@ and the numerical rules those of :mod:`~pneusim.engines.setup` and
 :mod:`~pneusim.engines.rules`, shared with the scipy engine. Compiled with numba, this
 module adds what that engine takes from scipy and Python:
 
-- the integrator, an ESDIRK scheme (:mod:`~pneusim.engines.esdirk`; TR-BDF2 by default),
-  whose Jacobian is refreshed only when Newton converges slowly and whose matrix is kept
-  when the step would grow by less than 20 %;
+- the integrator, an ESDIRK scheme (:mod:`~pneusim.engines.esdirk`; TR-BDF2 by default)
+  or the variable-order NDF (:mod:`~pneusim.engines.ndf`), whose Jacobian is refreshed
+  only when Newton converges slowly and whose matrix is kept when the step would grow by
+  less than 20 %; the NDF's corrector is the loop's one stage, its differences kept in the
+  carry (``D``) and its order in ``iv``, so a paused run resumes it exactly;
 - switches located on the step's cubic Hermite interpolant by the Illinois method
   (:func:`first_switch`), then made (:func:`make_switch`);
 - the delay history and the recorded rows in growing arrays (:mod:`~pneusim.engines.buffers`).
@@ -298,11 +300,12 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     counts) are updated in place, so a run is any sequence of calls: one per scenario step,
     or one per controller sample.
 
-    ``carry = (f0, J, LU, piv, C, g_old, pv, prev)`` keeps the integrator's own state (the
-    slope, the Jacobian, the Newton matrix's factors, the event values, the tubes' node
-    pressures the next evaluation starts from, and the step before: ``prev[0]`` its start,
+    ``carry = (f0, J, LU, piv, C, g_old, pv, prev, D)`` keeps the integrator's own state
+    (the slope, the Jacobian, the Newton matrix's factors, the event values, the tubes' node
+    pressures the next evaluation starts from, the step before: ``prev[0]`` its start,
     ``prev[1]`` and ``prev[2]`` its stages' slopes at its start and end, from which the next
-    step's stages are predicted) so that a call that stops at its step
+    step's stages are predicted; and the NDF's differences ``D``, with its order, its equal
+    steps and the step ``D`` is kept for in ``iv`` and ``sv``) so that a call that stops at its step
     budget ``pause_at`` (status :data:`PAUSED`) is resumed exactly where it stopped: the
     results do not depend on where the calls were cut.
 

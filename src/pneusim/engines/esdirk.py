@@ -82,7 +82,10 @@ NEWTON_MAXIT = 7
 
 
 class Scheme(NamedTuple):
-    """An ESDIRK tableau as the compiled loop reads it."""
+    """An integrator as the compiled loop reads it.
+
+    An ESDIRK's tableau, or the NDF's coefficients (:data:`pneusim.engines.ndf.SCHEME`).
+    """
 
     A: np.ndarray
     """The stage coefficients ``a_ij`` (``s x s``, lower triangular, ``a_00 = 0``)."""

@@ -28,10 +28,28 @@ most iterations and ``n`` those taken).
 Every restart (a mode switch, a new span of commands) starts again at order 1 from the slope
 there, as LSODA restarted at the same times would.
 
-Measured before it was written (two tubeless reference cycles, scipy's ``BDF`` on a lean
-Python right-hand side): 4,287 evaluations at rtol 1e-6 and 7,152 at 1e-8, against
-``esdirk3``'s 7,276 and 23,685, at errors of the same order: where a step's cost is its
-evaluations, a variable order wins at tight tolerances.
+Why: on two tubeless reference cycles scipy's ``BDF`` (a lean Python right-hand side)
+took 4,287 evaluations at rtol 1e-6 and 7,152 at 1e-8, against ``esdirk3``'s 7,276 and
+23,685, at errors of the same order. Compiled here, on the same task
+(``benchmarks/compiled_peer.py``), it takes 2,609 / 3,481 / 5,932 evaluations at rtol
+1e-4 / 1e-6 / 1e-8 (TR-BDF2 3,538 / 6,039 / 19,053, ``esdirk4`` 5,604 / 8,911 / 13,024)
+and 0.84 / 0.73 / 0.43 of TR-BDF2's time, at errors of 0.028 / 0.0005 / 0.000014 % of the
+stroke times and supply air (TR-BDF2 0.033 / 0.0016 / 0.000069 %). With the reference
+tubes its steps are bounded by the segments' delay as the others' are, and it has no
+inner stages against which the history's cubic is checked: at a given rtol its errors
+there are several times TR-BDF2's (``benchmarks/ensemble.py``), which stays the default.
+
+Tried and not kept:
+
+- a first step after each restart from Hairer, Norsett and Wanner's estimate (one
+  evaluation more): over the 16 variants of ``benchmarks/ensemble.py`` -3 to +1 % in
+  evaluations, the median errors 1.3 times larger at rtol 1e-4 and 1e-6, 0.7 at 1e-8;
+- Newton's tolerance 0.1 instead of 0.03: 2-10 % fewer evaluations over the 16 variants,
+  the median error 3.5 times larger at rtol 1e-4; 0.01: 5-14 % more on the task alone;
+- ODEPACK's corrector test (the correction times ``min(1, 1.5 rate)`` within ``0.5 /
+  (q + 2)`` of what the error estimate allows, and ten times tighter): errors of percents
+  and steps by the ten thousand on the task alone;
+- halving the step after a failed Newton instead of quartering it: 0-8 % more evaluations.
 """
 
 from __future__ import annotations
