@@ -465,7 +465,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             # through the step before (its start, its end and their stage slopes) carried
             # on, or Euler where there is none or this step is more than twice as long; then
             # the quadratic through y, its stage slope and the last stage Z_{i-1} ---
-            tolerance_weights(y, y, k, rtol, atol, wt)
+            if not is_ndf:
+                tolerance_weights(y, y, k, rtol, atol, wt)
             for i in range(NY):
                 K[0, i] = f0[i]
             iters = 0
@@ -473,6 +474,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 ndf.predict(D, order, ndf_t, est, b)
                 for i in range(NY):
                     z[i] = est[i]
+                # the weights from the step's start and its predicted end, for Newton and
+                # the error alike
+                tolerance_weights(y, est, k, rtol, atol, wt)
             elif 0.0 < h <= 2.0 * h_prev:
                 esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, z)
             else:
@@ -526,7 +530,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             else:  # the last stage's, from its own equation: no evaluation (esdirk)
                 for i in range(NY):
                     f1[i] = K[n_st - 1, i]
-            tolerance_weights(y, y1, k, rtol, atol, wt)
+            if not is_ndf:
+                tolerance_weights(y, y1, k, rtol, atol, wt)
             if is_ndf:  # --- error norm: E_q d (ndf), d (in err) the corrector's change ---
                 for i in range(NY):
                     err[i] = y1[i] - est[i]
