@@ -12,8 +12,9 @@ rescaled when the step changes, carry the history. A step of order ``q`` from ``
   ``y_{n+1} = b + c f(t_{n+1}, y_{n+1})`` with ``b = y_p - psi``, the equation the ESDIRK
   stages solve (:func:`pneusim.engines.esdirk.newton`, with ``gh = c``), so the slope at the
   step's end is ``(y_{n+1} - b) / c``, from the corrector's own equation (no evaluation);
-- local error ``E_q d``, in the norm of the ESDIRKs' error (weights ``atol + rtol max(|y_n|,
-  |y_{n+1}|)``, :func:`pneusim.model.layout.tolerance_weights`);
+- local error ``E_q d``, in the norm of the ESDIRKs' error, its weights ``atol + rtol
+  max(|y_n|, |y_p|)`` (:func:`pneusim.model.layout.tolerance_weights`) from the predictor,
+  the same for Newton's iteration;
 - then ``D_{q+2} = d - D_{q+1}``, ``D_{q+1} = d`` and ``D_j += D_{j+1}`` for ``j = q .. 0``.
 
 with ``gamma_j = sum_{i<=j} 1/i``, ``alpha_j = (1 - kappa_j) gamma_j`` and ``E_j = kappa_j
