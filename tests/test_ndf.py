@@ -128,9 +128,9 @@ def test_the_order_whose_step_is_longest_is_chosen(monkeypatch):
 
 
 def test_the_ndf_is_cheaper_than_the_esdirks_at_a_tight_tolerance():
-    # two tubeless cycles at rtol 1e-8: its variable order takes fewer evaluations than
-    # every ESDIRK for an error as small (measured: 5,932 against esdirk4's 13,024, at
-    # 1.4e-5 against 2.2e-5 % of the stroke times and supply air)
+    # a tubeless cycle at rtol 1e-8: its variable order takes fewer evaluations than every
+    # ESDIRK for an error as small (on two cycles, benchmarks/peers.py: 5,910 against
+    # esdirk4's 13,024, at 1.4e-5 against 2.2e-5 % of the stroke times and supply air)
     from pneusim.engines import integrate
 
     system = pneusim.System().with_overrides({"tube.L_t": 0.0})

@@ -32,9 +32,9 @@ there, as LSODA restarted at the same times would.
 Why: on two tubeless reference cycles scipy's ``BDF`` (a lean Python right-hand side)
 took 4,287 evaluations at rtol 1e-6 and 7,152 at 1e-8, against ``esdirk3``'s 7,276 and
 23,685, at errors of the same order. Compiled here, on the same task
-(``benchmarks/compiled_peer.py``), it takes 2,609 / 3,481 / 5,932 evaluations at rtol
-1e-4 / 1e-6 / 1e-8 (TR-BDF2 3,538 / 6,039 / 19,053, ``esdirk4`` 5,604 / 8,911 / 13,024)
-and 0.84 / 0.73 / 0.43 of TR-BDF2's time, at errors of 0.028 / 0.0005 / 0.000014 % of the
+(``benchmarks/peers.py``), it takes 2,526 / 3,477 / 5,910 evaluations at rtol 1e-4 /
+1e-6 / 1e-8 (TR-BDF2 3,538 / 6,039 / 19,053, ``esdirk4`` 5,604 / 8,911 / 13,024) and
+0.82 / 0.67 / 0.38 of TR-BDF2's time, at errors of 0.022 / 0.00055 / 0.000014 % of the
 stroke times and supply air (TR-BDF2 0.033 / 0.0016 / 0.000069 %). With the reference
 tubes its steps are bounded by the segments' delay as the others' are, and it has no
 inner stages against which the history's cubic is checked: at a given rtol its errors
