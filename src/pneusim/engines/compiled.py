@@ -465,10 +465,10 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             # through the step before (its start, its end and their stage slopes) carried
             # on, or Euler where there is none or this step is more than twice as long; then
             # the quadratic through y, its stage slope and the last stage Z_{i-1} ---
-            if not is_ndf:
+            if not is_ndf:  # (the NDF reads neither K_0 nor these weights)
                 tolerance_weights(y, y, k, rtol, atol, wt)
-            for i in range(NY):
-                K[0, i] = f0[i]
+                for i in range(NY):
+                    K[0, i] = f0[i]
             iters = 0
             if is_ndf:  # the NDF's predictor (kept in est) and its corrector's b (ndf)
                 ndf.predict(D, order, ndf_t, est, b)
@@ -665,10 +665,13 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     hn = store_waves(t1, ht, hw, hn, waves)
             h_prev = t1 - t
             t = t1
-            for i in range(NY):  # the step just taken is the one before the next
-                prev[0, i] = y[i]
-                prev[1, i] = prev[2, i]
-                prev[2, i] = K[n_st - 1, i]  # the last stage's slope, from its own equation
+            if not is_ndf:  # the step just taken is the one before the next (the ESDIRKs'
+                # predictor; the NDF's is its differences)
+                for i in range(NY):
+                    prev[0, i] = y[i]
+                    prev[1, i] = prev[2, i]
+                    prev[2, i] = K[n_st - 1, i]  # the last stage's slope, from its equation
+            for i in range(NY):
                 y[i] = y1[i]
                 f0[i] = f1[i]
             for e in range(N_EV):
