@@ -465,23 +465,23 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             # through the step before (its start, its end and their stage slopes) carried
             # on, or Euler where there is none or this step is more than twice as long; then
             # the quadratic through y, its stage slope and the last stage Z_{i-1} ---
-            if not is_ndf:  # (the NDF reads neither K_0 nor these weights)
-                tolerance_weights(y, y, k, rtol, atol, wt)
-                for i in range(NY):
-                    K[0, i] = f0[i]
             iters = 0
-            if is_ndf:  # the NDF's predictor (kept in est) and its corrector's b (ndf)
+            if is_ndf:  # the NDF's predictor (kept in est) and its corrector's b (ndf), and
+                # the weights from the step's start and its predicted end, for Newton and
+                # the error alike
                 ndf.predict(D, order, ndf_t, est, b)
                 for i in range(NY):
                     z[i] = est[i]
-                # the weights from the step's start and its predicted end, for Newton and
-                # the error alike
                 tolerance_weights(y, est, k, rtol, atol, wt)
-            elif 0.0 < h <= 2.0 * h_prev:
-                esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, z)
             else:
+                tolerance_weights(y, y, k, rtol, atol, wt)
                 for i in range(NY):
-                    z[i] = y[i] + c_st[1] * h * f0[i]
+                    K[0, i] = f0[i]
+                if 0.0 < h <= 2.0 * h_prev:
+                    esdirk.hermite_on(1.0 + c_st[1] * h / h_prev, h_prev, prev, y, z)
+                else:
+                    for i in range(NY):
+                        z[i] = y[i] + c_st[1] * h * f0[i]
             for st in range(1, n_st):  # the NDF's one "stage" is its corrector (c = 0, 1)
                 if not ok:
                     break
@@ -530,8 +530,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
             else:  # the last stage's, from its own equation: no evaluation (esdirk)
                 for i in range(NY):
                     f1[i] = K[n_st - 1, i]
-            if not is_ndf:
-                tolerance_weights(y, y1, k, rtol, atol, wt)
             if is_ndf:  # --- error norm: E_q d (ndf), d (in err) the corrector's change ---
                 for i in range(NY):
                     err[i] = y1[i] - est[i]
@@ -545,6 +543,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     else 1.0
             else:  # --- error norm: h sum_j e_j K_j (the last one the slope at the step's
                 # end), filtered through the Newton matrix, weighted by the tolerances ---
+                tolerance_weights(y, y1, k, rtol, atol, wt)
                 for i in range(NY):
                     s_i = e_w[n_st - 1] * f1[i]
                     for j in range(n_st - 1):
