@@ -246,3 +246,24 @@ def test_two_installations_announce_each_compile_and_never_run_stale_code(tmp_pa
     assert edited["extension_time_s"] == pytest.approx(reference["extension_time_s"],
                                                        rel=2e-3)
     assert edited["extension_time_s"] > 1.03 * sa["extension_time_s"]
+
+
+@pytest.mark.slow
+def test_the_ndf_is_compiled_on_its_first_run_and_announced(tmp_path):
+    # The default entry point leaves the NDF's code out (compiled.ENTRY_POINTS): its
+    # functions are not even compiled there. A first run of the NDF compiles its twin of
+    # the loop, and says so; the next run loads it, silently.
+    run = ("import pneusim; from pneusim.engines import ndf; pneusim.simulate("
+           "pneusim.System().with_overrides({'tube.L_t': 0.0}), pneusim.reference_task(False), "
+           "pneusim.SolverOptions(scheme='%s')); print(len(ndf.predict.signatures))")
+    env = dict(os.environ, PNEUSIM_CACHE_DIR=str(tmp_path / "cache"))
+    done = [subprocess.run([sys.executable, "-c", run % scheme], env=env, capture_output=True,
+                           text=True, timeout=900) for scheme in ("trbdf2", "bdf", "bdf")]
+    assert all(p.returncode == 0 for p in done), [p.stderr for p in done]
+    # what each compiling process compiled (the third loads the twin: nothing compiled)
+    assert [p.stdout.strip() for p in done[:2]] == ["0", "1"]
+    assert done[0].stderr == NOTICE + " (once; later runs load it from the cache) ...\n"
+    assert done[1].stderr == ("pneusim: compiling the simulation engine with its NDF "
+                              "integrator (solver.scheme = bdf) (once; later runs load it "
+                              "from the cache) ...\n")
+    assert done[2].stderr == ""

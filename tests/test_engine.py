@@ -331,6 +331,7 @@ def test_reading_the_series_calls_the_entry_point_the_run_was_compiled_for():
     for task in (pneusim.reference_task(True), pneusim.reference_task(False)):
         assert len(pneusim.simulate(scenario=task).timeseries) > 1000
     assert len(compiled.integrate_span.signatures) == 1
+    assert len(compiled.integrate_span_ndf.signatures) <= 1  # the NDF's twin, if it ran
     # nor any function inside it twice (a constant argument, False or a Python int, has
     # numba compile a function once more for its literal value: seconds each). The session
     # compiled the engine in a process of its own (conftest): what it compiled is in the

@@ -243,8 +243,12 @@ def recovering(run: Callable[[], T], restart: Callable[[], None]) -> T:
 
 
 _NOTED = False
-_COMPILE_SAID = False
+_COMPILE_SAID: set[str] = set()
 _READY: set[int] = set()
+ENGINE = "the simulation engine"
+NOTICES: dict[int, str] = {}
+"""What the compile notice of an entry point names, by the dispatcher's ``id``, where it is
+not the simulation engine itself (a part of it compiled on its first use)."""
 
 
 _ENTRIES: dict[int, tuple[int, Any]] = {}
@@ -280,7 +284,7 @@ def ready(dispatcher: Any) -> bool:
     cache folder that could not be written), and clears a cache whose index is damaged. A
     function already compiled or loaded in this process costs one set lookup.
     """
-    global _NOTED, _COMPILE_SAID
+    global _NOTED
     if id(dispatcher) in _READY:
         return False
     _READY.add(id(dispatcher))
@@ -288,13 +292,16 @@ def ready(dispatcher: Any) -> bool:
         _NOTED = True
         if NOTE is not None:
             print(f"pneusim: {NOTE}", file=sys.stderr, flush=True)
+    what = NOTICES.get(id(dispatcher), ENGINE)
     if _index_damaged(dispatcher):
         _report_damage(dispatcher.py_func.__qualname__ + "'s index cannot be read")
-        _COMPILE_SAID = True
+        _COMPILE_SAID.add(what)
         return True
     compiles = will_compile(dispatcher)
-    if compiles and not _COMPILE_SAID:
-        _COMPILE_SAID = True
-        print("pneusim: compiling the simulation engine (once; later runs load it from the "
-              "cache) ...", file=sys.stderr, flush=True)
+    # once for each part; the engine's own notice covers the small entry points compiled
+    # after any part (set_commands)
+    if compiles and what not in _COMPILE_SAID and not (what == ENGINE and _COMPILE_SAID):
+        _COMPILE_SAID.add(what)
+        print(f"pneusim: compiling {what} (once; later runs load it from the cache) ...",
+              file=sys.stderr, flush=True)
     return compiles

@@ -10,7 +10,9 @@ module adds what that engine takes from scipy and Python:
   or the variable-order NDF (:mod:`~pneusim.engines.ndf`), whose Jacobian is refreshed
   only when Newton converges slowly and whose matrix is kept when the step would grow by
   less than 20 %; the NDF's corrector is the loop's one stage, its differences kept in the
-  carry (``D``) and its order in ``iv``, so a paused run resumes it exactly;
+  carry (``D``) and its order in ``iv``, so a paused run resumes it exactly; the NDF runs
+  on a twin of the loop's entry point (:data:`ENTRY_POINTS`), so that the default compile
+  leaves its code out;
 - switches located on the step's cubic Hermite interpolant by the Illinois method
   (:func:`first_switch`), then made (:func:`make_switch`);
 - the delay history and the recorded rows in growing arrays (:mod:`~pneusim.engines.buffers`).
@@ -27,6 +29,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+import types
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -62,7 +65,7 @@ from .buffers import (
     rows_due,
     store_waves,
 )
-from .cache import compiled, entry_point, ready, recovering
+from .cache import NOTICES, compiled, entry_point, ready, recovering
 from .driver import CompiledCondition, Sample, StepRecord, drive
 from .interrupts import CHUNK, Guard
 from .setup import RunSetup
@@ -96,6 +99,9 @@ a numpy bool, which numba types as ``bool``; ``False`` itself would be typed as 
 and the Jacobian compiled a second time for it."""
 NO_CONDITION = (-1, 0.0, 0.0, False)
 """The ``cond`` of a call of :func:`integrate_span` that watches none."""
+IS_NDF = False
+"""Whether :func:`integrate_span` is the NDF's; ``True`` in its twin made for the NDF
+(:data:`ENTRY_POINTS`)."""
 SCHEMES = {**esdirk.SCHEMES, "bdf": ndf.SCHEME}
 """The integrators by the name ``solver.scheme`` gives them: the ESDIRKs and the NDF."""
 INTEGRATE, RECORD_HERE, EVALUATE_ROWS = 0, 1, 2
@@ -347,7 +353,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     same_time = iv[J_SAME]
     rtol, atol, scale, max_step, dt_out, max_steps = tol
     A, e_w, c_st, gamma, exponent, slow_newton, ndf_t = scheme
-    is_ndf = ndf_t.shape[1] > 0  # the variable-order NDF (ndf), not an ESDIRK
+    is_ndf = IS_NDF  # the variable-order NDF (ndf), not an ESDIRK: a constant of each entry
     n_st = c_st.size
     sig, sign, thr, level = cond
     f0, J, LU, piv, C, g_old, pv, prev, D = carry
@@ -790,6 +796,7 @@ class CompiledRun:
                               float(setup.max_step), float(setup.options.dt_out),
                               int(setup.options.max_steps))
         self.scheme = SCHEMES[setup.options.scheme]
+        self.entry = ENTRY_POINTS[setup.options.scheme == "bdf"]  # the loop compiled for it
         self.guard = Guard()
         self._entries: dict[int, Any] = {}
         self._start()
@@ -887,9 +894,11 @@ class CompiledRun:
                 self.scheme, True, EVALUATE_ROWS, rec, self.carry, 0, self.y_fail.copy(),
                 NO_COMMAND)
 
+        entry = self.entry
+
         def fill() -> None:
-            ready(integrate_span)  # says so if it compiles (where the run loaded it, no)
-            entry_point(integrate_span)(*args)
+            ready(entry)  # says so if it compiles (where the run loaded it, no)
+            entry_point(entry)(*args)
 
         return Rows.from_records(rec, self.k, len(self.setup.scenario.steps), fill)
 
@@ -906,7 +915,7 @@ class CompiledRun:
         """Record the present point unless it is recorded already."""
         if self.record:
             _, _, self.ht, self.hw, self.rec = self._call(
-                integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
+                self.entry, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
                 NO_CONDITION, self.t, self.step_index, self.tol, self.scheme, True,
                 RECORD_HERE, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
 
@@ -924,7 +933,7 @@ class CompiledRun:
                     int(self.iv[J_NEVENTS]))
             try:
                 status, hit, self.ht, self.hw, self.rec = self._call(
-                    integrate_span, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
+                    self.entry, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
                     self.record, INTEGRATE, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
                     first)
@@ -950,3 +959,26 @@ class CompiledRun:
                 reason = f"more than {self.options.max_steps} integration steps"
             raise SimulationError(reason, float(self.sv[S_TFAIL]), self.y_fail.copy())
         return bool(hit)
+
+
+def _twin(f: Any, name: str, **constants: Any) -> Any:
+    """``f``'s code as a function of its own, ``name``, with some of its globals changed."""
+    g = types.FunctionType(f.__code__, {**f.__globals__, **constants}, name, f.__defaults__,
+                           f.__closure__)
+    g.__qualname__ = name  # numba's cache files are named after it
+    g.__module__ = f.__module__
+    g.__doc__ = f.__doc__
+    return g
+
+
+integrate_span_ndf = compiled(entry=True, nogil=True)(
+    _twin(integrate_span.py_func, "integrate_span_ndf", IS_NDF=True))
+ENTRY_POINTS = {False: integrate_span, True: integrate_span_ndf}
+"""The loop's entry point for the ESDIRKs (``False``) and its twin for the NDF (``True``).
+
+The same source, :data:`IS_NDF` a constant of each: numba leaves the other integrator's
+branches out of each. Inside the one loop the NDF's branches had made the loop's own compile
+7.7 s instead of 5.3 s, the first compile about 2.5-3 s longer, for every run; now its own
+first run compiles its twin (announced as any compile is)."""
+NOTICES[id(integrate_span_ndf)] = ("the simulation engine with its NDF integrator "
+                                   "(solver.scheme = bdf)")
