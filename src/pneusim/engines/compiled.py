@@ -972,7 +972,8 @@ def _twin(f: Any, name: str, **constants: Any) -> Any:
 
 
 integrate_span_ndf = compiled(entry=True, nogil=True)(
-    _twin(integrate_span.py_func, "integrate_span_ndf", IS_NDF=True))
+    _twin(getattr(integrate_span, "py_func", integrate_span), "integrate_span_ndf",
+          IS_NDF=True))  # (numba disabled: the function itself)
 ENTRY_POINTS = {False: integrate_span, True: integrate_span_ndf}
 """The loop's entry point for the ESDIRKs (``False``) and its twin for the NDF (``True``).
 
