@@ -68,7 +68,8 @@ def main() -> None:
     options = pneusim.SolverOptions(rtol=args.rtol, scheme=args.scheme)
     integrate(system, task, options, record=False)  # compiles
     addresses = {}
-    for overload in compiled.ENTRY_POINTS[args.scheme == "bdf"].overloads.values():
+    entry = compiled.entry_for(compiled.SCHEMES[args.scheme])
+    for overload in entry.overloads.values():
         library = overload.library
         for fn in library._final_module.functions:
             if not fn.is_declaration:

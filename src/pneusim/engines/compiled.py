@@ -796,7 +796,7 @@ class CompiledRun:
                               float(setup.max_step), float(setup.options.dt_out),
                               int(setup.options.max_steps))
         self.scheme = SCHEMES[setup.options.scheme]
-        self.entry = ENTRY_POINTS[setup.options.scheme == "bdf"]  # the loop compiled for it
+        self.entry = entry_for(self.scheme)  # the loop compiled for its family
         self.guard = Guard()
         self._entries: dict[int, Any] = {}
         self._start()
@@ -983,3 +983,8 @@ branches out of each. Inside the one loop the NDF's branches had made the loop's
 first run compiles its twin (announced as any compile is)."""
 NOTICES[id(integrate_span_ndf)] = ("the simulation engine with its NDF integrator "
                                    "(solver.scheme = bdf)")
+
+
+def entry_for(scheme: esdirk.Scheme) -> Any:
+    """The loop's entry point compiled for ``scheme``'s family (:data:`ENTRY_POINTS`)."""
+    return ENTRY_POINTS[scheme.ndf.shape[1] > 0]
