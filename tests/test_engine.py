@@ -165,6 +165,46 @@ def test_a_task_run_before_starts_with_room_for_what_it_recorded_then(monkeypatc
         np.testing.assert_array_equal(a, b)
 
 
+def test_records_grown_from_one_row_give_the_same_run(monkeypatch):
+    # the loop pauses before every step that might not find room (ROOM) and the caller
+    # makes it: from one row, the records double a dozen times, the same rows result
+    from pneusim.engines import compiled, integrate
+
+    system, task, opt = pneusim.System(), pneusim.reference_task(False), pneusim.SolverOptions()
+    roomy = integrate(system, task, opt)
+    monkeypatch.setattr(compiled, "record_capacity", lambda setup: 1)
+    grown = integrate(system, task, opt)
+    assert grown.rec.shape[0] >= len(grown.rows.t) > 2**10
+    assert (grown.n_steps, grown.n_fev) == (roomy.n_steps, roomy.n_fev)
+    for a, b in ((roomy.rows.t, grown.rows.t), (roomy.rows.y, grown.rows.y),
+                 (roomy.rows.out, grown.rows.out)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_the_history_is_trimmed_to_what_the_delay_needs_or_else_doubled():
+    from pneusim.engines.buffers import room_for_rows, room_for_waves
+    from pneusim.model.layout import N_REC
+
+    ht = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    hw = np.arange(10.0).reshape(5, 2)
+    # at t = 4.5 keeping 2 s: the last row at or before 2.5 (t = 2) and all after it
+    t2, w2, n = room_for_waves(4.5, ht.copy(), hw.copy(), 5, 2.0)
+    assert n == 3 and t2.size == 5
+    np.testing.assert_array_equal(t2[:3], [2.0, 3.0, 4.0])
+    np.testing.assert_array_equal(w2[:3], hw[2:])
+    # nothing old enough to drop: twice the rows, the stored ones kept
+    t2, w2, n = room_for_waves(4.5, ht.copy(), hw.copy(), 5, 10.0)
+    assert n == 5 and t2.size == 10 and w2.shape == (10, 2)
+    np.testing.assert_array_equal(t2[:5], ht)
+    np.testing.assert_array_equal(w2[:5], hw)
+    # the records: doubled as often as it takes, the first rows kept; enough: the same array
+    rec = np.arange(3.0 * N_REC).reshape(3, N_REC)
+    grown = room_for_rows(rec, 2, 11)
+    assert grown.shape == (12, N_REC)
+    np.testing.assert_array_equal(grown[:2], rec[:2])
+    assert room_for_rows(rec, 2, 3) is rec
+
+
 def test_a_run_whose_series_would_grow_without_bound_is_refused_up_front():
     hour = Scenario("hour", (Step("dwell", "dwell", duration=3600.0),))
     with pytest.raises(pneusim.ParameterError, match="solver.dt_out"):

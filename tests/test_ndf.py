@@ -75,11 +75,20 @@ def test_rescaled_differences_are_those_of_the_new_step(q, factor):
     h, tn = 0.25, 2.0
     D = np.zeros((ndf.ROWS, 1))
     D[: q + 1] = differences(p(tn - h * np.arange(q + 1)[::-1])[:, None], q + 1)
-    R, U = np.empty((6, 6)), np.empty((6, 6))
-    T = np.empty((6, 1))
-    python(ndf.rescale)(D, q, factor, R, U, T)
+    R, T = np.empty((6, 6)), np.empty((6, 1))
+    python(ndf.rescale)(D, q, factor, R, T)
     want = differences(p(tn - factor * h * np.arange(q + 1)[::-1])[:, None], q + 1)
     np.testing.assert_allclose(D[: q + 1], want, rtol=1e-11, atol=1e-12 * np.abs(want).max())
+
+
+def test_the_rescalings_unit_is_the_rescaling_by_one():
+    # U_ij = prod_{m<=i} (m - 1 - j) / m by hand for the first rows, and R(1) = U, so a
+    # rescaling by 1 (R U = U U) leaves the differences as they are: U U = I
+    U = ndf.UNIT
+    np.testing.assert_array_equal(U[0], np.ones(6))
+    np.testing.assert_array_equal(U[1], [0, -1, -2, -3, -4, -5])
+    np.testing.assert_array_equal(U[2], [0, 0, 1, 3, 6, 10])
+    np.testing.assert_allclose(U @ U, np.eye(6), atol=1e-12)
 
 
 @pytest.mark.parametrize("q", [1, 3, 5])

@@ -3,9 +3,10 @@
 Both are preallocated and grow by doubling; the delay history is also trimmed to what the
 delay still needs, so that its memory does not grow with the length of a run. Making room
 (:func:`room_for_waves`, :func:`room_for_rows`, which return the arrays to use from then
-on) is apart from writing into it (:func:`store_waves`, :func:`record`,
-:func:`record_span`): the writers, called at every step, only borrow the arrays and are
-compiled without reference counting.
+on) is Python's, between calls of the integrator's loop, which pauses before a step that
+might not find room (:data:`pneusim.engines.compiled.ROOM`); writing into them
+(:func:`store_waves`, :func:`record`, :func:`record_span`) is compiled, and only borrows
+the arrays.
 """
 
 from __future__ import annotations
@@ -32,35 +33,31 @@ from .cache import compiled
 from .esdirk import hermite
 
 
-@compiled()
-def room_for_waves(t, ht, hw, hn, tau_keep):
-    """Room in the history for one more entry at ``t``: trimmed, or grown when it is full.
+def room_for_waves(t: float, ht: np.ndarray, hw: np.ndarray, hn: int, tau_keep: float
+                   ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Room in the history for one more entry after ``t``: trimmed, or grown when it is full.
 
-    Trimming keeps the last point before ``t - tau_keep`` and everything after it.
-    Returns ``(ht, hw, hn)``; called when the history is full.
+    Trimming keeps the last point at or before ``t - tau_keep`` and everything after it;
+    where there is none to drop, the arrays are doubled. Returns ``(ht, hw, hn)``. Called
+    from Python between calls of the integrator's loop, which pauses for it (the loop then
+    never replaces an array, whose references it would count at every step).
     """
-    i0 = 0
-    while i0 + 1 < hn and ht[i0 + 1] <= t - tau_keep:
-        i0 += 1
+    i0 = int(np.searchsorted(ht[1:hn], t - tau_keep, side="right"))
     if i0 > 0:
         m = hn - i0
-        for i in range(m):
-            ht[i] = ht[i0 + i]
-            for j in range(hw.shape[1]):
-                hw[i, j] = hw[i0 + i, j]
+        ht[:m] = ht[i0:hn].copy()
+        hw[:m] = hw[i0:hn].copy()
         return ht, hw, m
     ht2 = np.empty(2 * ht.size)
-    hw2 = np.empty((2 * ht.size, hw.shape[1]))
-    for i in range(hn):  # loops, not slices: see copy_rows
-        ht2[i] = ht[i]
-        for j in range(hw.shape[1]):
-            hw2[i, j] = hw[i, j]
+    hw2 = np.zeros((2 * ht.size, hw.shape[1]))
+    ht2[:hn] = ht[:hn]
+    hw2[:hn] = hw[:hn]
     return ht2, hw2, hn
 
 
 @compiled(borrows=True)
 def store_waves(t, ht, hw, hn, w):
-    """Append the waves sent at ``t`` and their slopes (room made first); the new count.
+    """Append the waves sent at ``t`` and their slopes (room made before); the new count.
 
     ``w`` holds the ``n`` waves, then their ``n`` slopes, which the row keeps for the
     intervals before and after ``t`` alike, and the tangents of the interval that ends
@@ -88,24 +85,11 @@ def restart_waves(hw, hn, w):
         hw[hn - 1, 2 * n + j] = w[n + j]
 
 
-@compiled(borrows=True)
-def copy_rows(a, n, to):
-    """``to[:n] = a[:n]`` for 2-d arrays, written as loops.
-
-    A slice assignment compiles numba's shape checks and their error paths: seconds of a
-    first compile.
-    """
-    for i in range(n):
-        for j in range(a.shape[1]):
-            to[i, j] = a[i, j]
-
-
-@compiled()
-def room_for_rows(rec, nrec, n_rows):
+def room_for_rows(rec: np.ndarray, nrec: int, n_rows: int) -> np.ndarray:
     """The record array with room for ``n_rows`` rows in all, its first ``nrec`` kept.
 
-    ``n_rows`` is a count worked out by the caller, never a constant: numba would compile
-    this function once more for each constant it is called with.
+    Doubled as often as it takes; called from Python between calls of the loop, as
+    :func:`room_for_waves` is.
     """
     if n_rows <= rec.shape[0]:
         return rec
@@ -113,7 +97,7 @@ def room_for_rows(rec, nrec, n_rows):
     while size < n_rows:
         size *= 2
     grown = np.empty((size, N_REC))
-    copy_rows(rec, nrec, grown)
+    grown[:nrec] = rec[:nrec]
     return grown
 
 
@@ -127,7 +111,7 @@ def rows_due(t_b, dt_out, n_out):
 def record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv):
     """Write one row into the record array ``rec`` at ``nrec``; returns ``nrec + 1``.
 
-    Room is made first (:func:`room_for_rows`). A row holds the time, the state, the
+    Room must have been made (:func:`room_for_rows`). A row holds the time, the state, the
     chambers' states among the outputs (:func:`~pneusim.model.assembly.held_outputs`), the
     discrete state, the step and the waves arriving at the tubes' ends (the columns
     :data:`~pneusim.model.layout.REC_T` on), with ``pv``, the pressures its tubes' nodes
@@ -181,8 +165,8 @@ def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out,
                 yp, pv):
     """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite).
 
-    Room for :func:`rows_due` rows must have been made (:func:`room_for_rows`, called by
-    the integrator's loop itself). Returns ``(nrec, n_out)``.
+    Room for :func:`rows_due` rows must have been made (:func:`room_for_rows`, before the
+    integrator's loop takes the step). Returns ``(nrec, n_out)``.
     """
     while n_out * dt_out <= t_b:
         tg = n_out * dt_out

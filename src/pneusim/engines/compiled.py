@@ -87,10 +87,18 @@ N_JMODES = len(JACOBIAN_MODES)
 (:data:`~pneusim.model.layout.JACOBIAN_MODES`)."""
 N_S = S_JMODES + N_JMODES
 (J_HN, J_NREC, J_NOUT, J_NSTEPS, J_NEVENTS, J_SAME, J_NFEV, J_NJEV, J_NREJ, J_FRESH,
- J_RESUME, J_NNEWT, J_F0_DEDUCED, J_ORDER, J_NEQUAL) = range(15)
-N_J = 15
+ J_RESUME, J_NNEWT, J_F0_DEDUCED, J_ORDER, J_NEQUAL, J_ROOM) = range(16)
+N_J = 16
 PAUSED = -1
 """Status of a call that stopped at its step budget, to be called again (not a failure)."""
+ROOM = -2
+"""Status of a call that stopped before a step that might not find room for what it writes
+(the output grid's rows up to its end, ``iv[J_ROOM]`` rows in all, or the history's one
+row): the caller makes room (:func:`~pneusim.engines.buffers.room_for_rows`,
+:func:`~pneusim.engines.buffers.room_for_waves`) and calls again, as after
+:data:`PAUSED`. The loop itself never replaces an array: the references of one it
+replaced, numba counted at every step (atomic operations, 3-4 % of the samples of a
+tubeless profile, ``scripts/profile_engine.py``)."""
 NO_COMMAND = (False, 0.0, 0)
 """The ``command`` of a call of :func:`integrate_span` that sets none."""
 EVALUATED = np.bool_(False)
@@ -321,10 +329,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     arrays made).
 
     ``record_rows``: record the output grid's points the steps pass
-    (:func:`~pneusim.engines.buffers.record_span`, room made first: the records' one
-    function that counts references, :func:`~pneusim.engines.buffers.room_for_rows`, is
-    called with only them, not the recorder's twenty arguments, whose references an
-    array-counting call takes and gives back, an atomic operation each).
+    (:func:`~pneusim.engines.buffers.record_span`). The records ``rec`` and the history
+    ``(ht, hw)`` are never replaced here: before a step that might not find room in them
+    the call pauses with status :data:`ROOM`, and the caller makes it.
 
     ``task``: :data:`INTEGRATE`; :data:`RECORD_HERE`, record the present point (when rows
     are kept and it is not recorded already) and return; or :data:`EVALUATE_ROWS`, evaluate
@@ -334,15 +341,13 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     three: numba compiles each entry point with its own copy of the model's code, which
     took seconds more of the first compile for each.
 
-    Returns ``(status, condition_hit, ht, hw, rec)``; the history and the records are new
-    arrays when they had to grow. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the time
-    and the state where it failed.
+    Returns ``(status, condition_hit)``. On failure ``sv[S_TFAIL]`` and ``y_fail`` hold the
+    time and the state where it failed.
     """
     k = kc[0]
     t = sv[S_T]
     h = sv[S_H]
     t_last_event = sv[S_TLAST]
-    tau_keep = sv[S_TAU_KEEP]
     hn = iv[J_HN]
     nrec = iv[J_NREC]
     n_out = iv[J_NOUT]
@@ -357,14 +362,13 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     n_st = c_st.size
     sig, sign, thr, level = cond
     f0, J, LU, piv, C, g_old, pv, prev, D = carry
-    if task == RECORD_HERE:
+    if task == RECORD_HERE:  # (room for the row made by the caller)
         if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
-            rec = room_for_rows(rec, nrec, nrec + 1)
             iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
-        return OK, False, ht, hw, rec
+        return OK, False
     if task == EVALUATE_ROWS:
         fill_outputs(rec, nrec, k, np.empty(NY), np.empty(ND), np.empty(NY), np.empty(NO))
-        return OK, False, ht, hw, rec
+        return OK, False
     f1 = np.empty(NY)
     K = np.empty((n_st, NY))
     fz = np.empty(NY)
@@ -386,7 +390,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     wp = np.empty(nw)
     w_st = np.empty((n_st, nw))  # the waves sent at each stage
     R = np.empty((ndf.MAX_ORDER + 1, ndf.MAX_ORDER + 1))  # the NDF's rescaling scratch
-    U = np.empty((ndf.MAX_ORDER + 1, ndf.MAX_ORDER + 1))
     T = np.empty((ndf.MAX_ORDER + 1, NY))
     if command[0]:
         assembly.set_commands(t, y, d, k, command[1], command[2])
@@ -453,9 +456,17 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 sv[S_TFAIL] = t
                 copy_state(y, y_fail)
                 break
+            # --- room for what the step may write (the grid's rows up to t + h, one row
+            # of the history), else a pause for the caller to make it (ROOM) ---
+            need = nrec + rows_due(t + h, dt_out, n_out) if record_rows else 0
+            if need > rec.shape[0] or (k.has_tube and hn == ht.size):
+                status = ROOM
+                iv[J_ROOM] = need
+                iv[J_RESUME] = 1
+                break
             if is_ndf:
                 if h != h_d:  # the differences rescaled to the step about to be tried
-                    ndf.rescale(D, order, h / h_d, R, U, T)
+                    ndf.rescale(D, order, h / h_d, R, T)
                     h_d = h
                     n_equal = 0
                 gh = h / ndf_t[1, order]
@@ -631,12 +642,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     copy_state(ye, y_fail)
                     break
                 if record_rows and n_out * dt_out <= te:
-                    rec = room_for_rows(rec, nrec, nrec + rows_due(te, dt_out, n_out))
                     nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
                                               dt_out, n_out, rec, nrec, yp, pv)
                 if k.has_tube:
-                    if hn == ht.size:
-                        ht, hw, hn = room_for_waves(te, ht, hw, hn, tau_keep)
                     hn = history_row(SEND, te, ye, fz, -rules.slope_step(s_best * h, te), k, d,
                                      ht, hw, hn, out, waves, yp, dy, wp, pv)
                     n_fev += 2
@@ -655,12 +663,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 continue
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
             if record_rows and n_out * dt_out <= t1:
-                rec = room_for_rows(rec, nrec, nrec + rows_due(t1, dt_out, n_out))
                 nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
                                           dt_out, n_out, rec, nrec, yp, pv)
             if k.has_tube:
-                if hn == ht.size:
-                    ht, hw, hn = room_for_waves(t1, ht, hw, hn, tau_keep)
                 if t1 != t + h:  # snapped to the bound: the waves sent there
                     hn = history_row(SEND, t1, y1, fz, -rules.slope_step(h, t1), k, d, ht, hw,
                                      hn, out, waves, yp, dy, wp, pv)
@@ -723,7 +728,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     iv[J_NREJ] = n_rej
     iv[J_SAME] = same_time
     keep_measurement(y, d, k, sv)
-    return status, hit, ht, hw, rec
+    return status, hit
 
 
 @compiled(entry=True, nogil=True)
@@ -911,10 +916,20 @@ class CompiledRun:
         """Set the valve command (NaN: keep) and the bridge (-1 keep, 0 close, 1 open)."""
         self._call(set_commands, self.sv[S_T], self.y, self.d, self.kc, u, bridge, self.sv)
 
+    def make_room(self) -> None:
+        """The room a paused call asked for (:data:`ROOM`): records, then the history."""
+        self.rec = room_for_rows(self.rec, int(self.iv[J_NREC]), int(self.iv[J_ROOM]))
+        hn = int(self.iv[J_HN])
+        if self.k.has_tube and hn == self.ht.size:
+            self.ht, self.hw, self.iv[J_HN] = room_for_waves(
+                float(self.sv[S_T]), self.ht, self.hw, hn, float(self.sv[S_TAU_KEEP]))
+
     def record_point(self) -> None:
         """Record the present point unless it is recorded already."""
         if self.record:
-            _, _, self.ht, self.hw, self.rec = self._call(
+            nrec = int(self.iv[J_NREC])
+            self.rec = room_for_rows(self.rec, nrec, nrec + 1)
+            self._call(
                 self.entry, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
                 NO_CONDITION, self.t, self.step_index, self.tol, self.scheme, True,
                 RECORD_HERE, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
@@ -932,7 +947,7 @@ class CompiledRun:
             mark = (self.t, int(self.iv[J_NSTEPS]), int(self.iv[J_NREJ]),
                     int(self.iv[J_NEVENTS]))
             try:
-                status, hit, self.ht, self.hw, self.rec = self._call(
+                status, hit = self._call(
                     self.entry, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
                     self.record, INTEGRATE, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
@@ -951,7 +966,9 @@ class CompiledRun:
                     self.options.max_seconds, int(self.iv[J_NSTEPS]) - mark[1],
                     self.t - mark[0], int(self.iv[J_NREJ]) - mark[2],
                     int(self.iv[J_NEVENTS]) - mark[3]), self.t, self.y.copy())
-            if status != PAUSED:
+            if status == ROOM:
+                self.make_room()
+            elif status != PAUSED:
                 break
         if status != OK:
             reason = rules.REASONS[int(status)]

@@ -83,7 +83,7 @@ from .layout import (
     S_X,
     S_XS,
 )
-from .orifice import edge_flow, leak_flow
+from .orifice import ORIFICE, edge_flow, leak_flow
 
 
 def n_waves(k: Constants) -> int:
@@ -110,8 +110,10 @@ def valve_conductances(x_s: float, A_s1: float, A_e1: float, A_s2: float, A_e2: 
     Without a table, ``valve.C`` scaled by each edge's share of the full port area
     (``A_*`` from :func:`valve_areas`) and ``valve.b``; with ``valve.C_table``, the table
     at each edge's opening: ``x_s`` for chamber 1's supply and chamber 2's exhaust edge,
-    ``-x_s`` for the other two.
+    ``-x_s`` for the other two. Under the orifice law (eq. 8) nothing reads them: zeros.
     """
+    if k.law_v == ORIFICE:
+        return 0.0, k.b_v, 0.0, k.b_v, 0.0, k.b_v, 0.0, k.b_v
     if k.n_tab == 0:
         return (control_valve.edge_conductance(A_s1, k.C_v, k.R_h, k.n_h), k.b_v,
                 control_valve.edge_conductance(A_e1, k.C_v, k.R_h, k.n_h), k.b_v,
