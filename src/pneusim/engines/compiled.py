@@ -892,6 +892,9 @@ class CompiledRun:
         """
         nrec = int(self.iv[J_NREC])
         rec = self.rec[:nrec]
+        n_steps = len(self.setup.scenario.steps)
+        if nrec == 0:  # a bare run: nothing to evaluate
+            return Rows.from_records(rec.copy(), self.k, n_steps, lambda: None)
         if self.rec.shape[0] > nrec + nrec // 4:
             rec = rec.copy()
         args = (self.kc, self.y.copy(), self.d.copy(), self.sv.copy(), self.iv.copy(),
@@ -905,7 +908,7 @@ class CompiledRun:
             ready(entry)  # says so if it compiles (where the run loaded it, no)
             entry_point(entry)(*args)
 
-        return Rows.from_records(rec, self.k, len(self.setup.scenario.steps), fill)
+        return Rows.from_records(rec, self.k, n_steps, fill)
 
     def measurement(self) -> tuple[float, float, float, float]:
         """What a controller's sensors read now, ``(x, v, P1, P2)``, as the engine kept it."""

@@ -23,10 +23,15 @@ import time
 from types import FrameType, TracebackType
 from typing import Any
 
+try:  # the C functions the signal module wraps in enums: 1 us a run instead of 20
+    import _signal as _handlers
+except ImportError:  # pragma: no cover - an interpreter without it
+    _handlers = signal  # type: ignore[assignment]
+
 CHUNK = 2000
 """Integration steps between two returns of the compiled engine to Python."""
 
-_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_SIGNALS = (int(signal.SIGINT), int(signal.SIGTERM))
 
 
 class Guard:
@@ -47,8 +52,8 @@ class Guard:
     def __enter__(self) -> Guard:
         if threading.current_thread() is threading.main_thread():
             for sig in _SIGNALS:
-                self._previous[sig] = signal.getsignal(sig)
-                signal.signal(sig, self._record)
+                self._previous[sig] = _handlers.getsignal(sig)
+                _handlers.signal(sig, self._record)
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -63,7 +68,7 @@ class Guard:
 
     def _restore(self) -> None:
         for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
+            _handlers.signal(sig, handler)
         self._previous.clear()
 
     def raise_pending(self) -> None:
