@@ -181,6 +181,32 @@ def test_records_grown_from_one_row_give_the_same_run(monkeypatch):
         np.testing.assert_array_equal(a, b)
 
 
+def test_a_steps_end_recorded_by_the_call_that_ends_it_is_the_row_a_call_of_its_own_makes(
+        monkeypatch):
+    # INTEGRATE_AND_RECORD: the engine call that ends a step records its end point; the
+    # same rows as recording it in a call of its own (RECORD_HERE), and one call fewer a step
+    from pneusim.engines import compiled, integrate
+
+    system, task, opt = pneusim.System(), pneusim.reference_task(True), pneusim.SolverOptions()
+    calls = []
+    call = compiled.CompiledRun._call
+    monkeypatch.setattr(compiled.CompiledRun, "_call",
+                        lambda self, *a: calls.append(a[14] if len(a) > 14 else None)
+                        or call(self, *a))
+    together = integrate(system, task, opt)
+    n_together = len(calls)
+    advance = compiled.CompiledRun.advance
+    monkeypatch.setattr(compiled.CompiledRun, "advance",
+                        lambda self, *a, end_row=False, **kw: advance(self, *a, **kw))
+    calls.clear()
+    apart = integrate(system, task, opt)
+    assert n_together == len(calls) - len(task.steps)
+    assert calls.count(compiled.RECORD_HERE) == len(task.steps) + 1
+    for a, b in ((together.rows.t, apart.rows.t), (together.rows.y, apart.rows.y),
+                 (together.rows.out, apart.rows.out), (together.rows.d, apart.rows.d)):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_the_history_is_trimmed_to_what_the_delay_needs_or_else_doubled():
     from pneusim.engines.buffers import room_for_rows, room_for_waves
     from pneusim.model.layout import N_REC

@@ -112,9 +112,10 @@ IS_NDF = False
 (:data:`ENTRY_POINTS`)."""
 SCHEMES = {**esdirk.SCHEMES, "bdf": ndf.SCHEME}
 """The integrators by the name ``solver.scheme`` gives them: the ESDIRKs and the NDF."""
-INTEGRATE, RECORD_HERE, EVALUATE_ROWS = 0, 1, 2
+INTEGRATE, RECORD_HERE, EVALUATE_ROWS, INTEGRATE_AND_RECORD = 0, 1, 2, 3
 """What a call of :func:`integrate_span` does (its ``task``): integrate; record the present
-point; evaluate the recorded rows' outputs."""
+point; evaluate the recorded rows' outputs; integrate, then record the point where the span
+ended (a scenario step's end: one call instead of two)."""
 
 
 class Tolerances(NamedTuple):
@@ -334,8 +335,10 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     the call pauses with status :data:`ROOM`, and the caller makes it.
 
     ``task``: :data:`INTEGRATE`; :data:`RECORD_HERE`, record the present point (when rows
-    are kept and it is not recorded already) and return; or :data:`EVALUATE_ROWS`, evaluate
-    the outputs of the rows ``rec[:iv[J_NREC]]`` recorded (:func:`fill_outputs`) and return.
+    are kept and it is not recorded already) and return; :data:`EVALUATE_ROWS`, evaluate
+    the outputs of the rows ``rec[:iv[J_NREC]]`` recorded (:func:`fill_outputs`) and return;
+    or :data:`INTEGRATE_AND_RECORD`, integrate, and where the span ended (status OK) record
+    that point as :data:`RECORD_HERE` would, if there is room for it.
     A row is recorded without evaluating the model; its outputs are evaluated after the
     run, when first read (:meth:`CompiledRun.rows_of_run`). The one entry point does all
     three: numba compiles each entry point with its own copy of the model's code, which
@@ -720,6 +723,9 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     iv[J_FRESH] = 1 if fresh else 0
     iv[J_F0_DEDUCED] = 1 if f0_deduced else 0
     iv[J_HN] = hn
+    if task == INTEGRATE_AND_RECORD and status == OK and record_rows \
+            and nrec < rec.shape[0] and (nrec == 0 or rec[nrec - 1, REC_T] < t):
+        nrec = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
     iv[J_NREC] = nrec
     iv[J_NOUT] = n_out
     iv[J_NSTEPS] = n_steps
@@ -931,6 +937,8 @@ class CompiledRun:
         """Record the present point unless it is recorded already."""
         if self.record:
             nrec = int(self.iv[J_NREC])
+            if nrec > 0 and self.rec[nrec - 1, REC_T] >= self.sv[S_T]:
+                return  # (by the call that ended there, INTEGRATE_AND_RECORD)
             self.rec = room_for_rows(self.rec, nrec, nrec + 1)
             self._call(
                 self.entry, self.kc, self.y, self.d, self.sv, self.iv, self.ht, self.hw,
@@ -938,14 +946,18 @@ class CompiledRun:
                 RECORD_HERE, self.rec, self.carry, 0, self.y_fail, NO_COMMAND)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
-                level: bool = False, command: tuple[float, int] | None = None) -> bool:
+                level: bool = False, command: tuple[float, int] | None = None,
+                end_row: bool = False) -> bool:
         """Integrate to ``t_end`` or the condition; whether the condition ended it.
 
-        ``command = (u, bridge)`` is set first, as :meth:`command` sets it, in the same call.
+        ``command = (u, bridge)`` is set first, as :meth:`command` sets it, in the same call;
+        ``end_row``: the point where it ends is recorded as :meth:`record_point` records it,
+        in the same call.
         """
         sig, sign, thr = (-1, 0.0, 0.0) if cond is None else cond
         condition = (int(sig), float(sign), float(thr), bool(level))
         first = NO_COMMAND if command is None else (True, float(command[0]), int(command[1]))
+        task = INTEGRATE_AND_RECORD if end_row else INTEGRATE
         while True:
             mark = (self.t, int(self.iv[J_NSTEPS]), int(self.iv[J_NREJ]),
                     int(self.iv[J_NEVENTS]))
@@ -953,7 +965,7 @@ class CompiledRun:
                 status, hit = self._call(
                     self.entry, self.kc, self.y, self.d, self.sv, self.iv, self.ht,
                     self.hw, condition, float(t_end), self.step_index, self.tol, self.scheme,
-                    self.record, INTEGRATE, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
+                    self.record, task, self.rec, self.carry, mark[1] + CHUNK, self.y_fail,
                     first)
                 first = NO_COMMAND  # a paused call goes on with the commands it set
             except (RuntimeError, ArithmeticError, ValueError) as exc:

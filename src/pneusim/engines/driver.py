@@ -92,12 +92,15 @@ class EngineRun(Protocol):
         ...
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
-                level: bool = False, command: tuple[float, int] | None = None) -> bool:
+                level: bool = False, command: tuple[float, int] | None = None,
+                end_row: bool = False) -> bool:
         """Integrate to ``t_end`` or the condition; whether the condition ended it.
 
         ``level``: the condition holds whenever its value is >= 0 (``>=``, ``<=``), not
         only when it crosses zero. ``command = (u, bridge)`` is set first, as
         :meth:`command` sets it (a controller's sample: one call of the engine, not two).
+        ``end_row``: the point where it ends may be recorded in the same call, as
+        :meth:`record_point` would record it (which then has nothing to do).
         """
         ...
 
@@ -207,8 +210,8 @@ def _drive_step(run: EngineRun, system: System, step: Step, index: int, cycle: i
         hit = True
     elif step.controller is not None:
         hit = _run_controller(run, step, index, cycle, t_end, cond, level)
-    else:
-        hit = run.advance(t_end, cond, level)
+    else:  # the step's end recorded in the same call where the engine can
+        hit = run.advance(t_end, cond, level, end_row=True)
     ended_by = "duration" if cond is None else ("condition" if hit else "timeout")
     run.record_point()
     run.steps.append(StepRecord(index, step.name, step.phase, t_start, run.t, ended_by,

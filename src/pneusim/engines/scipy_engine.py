@@ -411,10 +411,12 @@ class ScipyRun:
         assembly.set_commands(self.t, self.y, self.d, self.k, u, bridge)
 
     def advance(self, t_end: float, cond: CompiledCondition | None,
-                level: bool = False, command: tuple[float, int] | None = None) -> bool:
+                level: bool = False, command: tuple[float, int] | None = None,
+                end_row: bool = False) -> bool:
         """Integrate to ``t_end`` or the condition; whether the condition ended it.
 
-        ``command = (u, bridge)`` is set first (:meth:`command`).
+        ``command = (u, bridge)`` is set first (:meth:`command`); ``end_row`` is the
+        driver's wish to have the end recorded, which :meth:`record_point` then does.
         """
         if command is not None:
             self.command(*command)
