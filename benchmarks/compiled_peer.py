@@ -563,9 +563,11 @@ def main() -> None:
     print(f"load average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
-BETWEEN = (1e-5, 1e-7, 1e-9)
-"""Tolerances between the peer's at which pneusim is run as well: the accuracy a user wants
-is reached at whatever rtol reaches it, and the matched-accuracy lines choose from all."""
+BETWEEN = (3e-5, 1e-5, 3e-7, 1e-7, 3e-9, 1e-9)
+"""Tolerances between the peer's, by half decades, at which pneusim is run as well: the
+accuracy a user wants is reached at whatever rtol reaches it, and the matched-accuracy lines
+choose from all (a grid of whole decades matched the peer's error at an rtol that was up to
+ten times tighter than needed)."""
 ENGINE_RUNS = ("pneusim engine", "engine esdirk3", "engine esdirk4", "engine bdf")
 """The bare engine's rows of the table (each of its integrators), compared at matched
 accuracy."""
