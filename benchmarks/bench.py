@@ -43,17 +43,22 @@ def best_time(fn, repeat: int) -> tuple[float, object]:
     return best, out
 
 
-def best_times(fns: list, repeat: int) -> tuple[list[float], list[object]]:
+def best_times(fns: list, repeat: int, warm: bool = False) -> tuple[list[float], list[object]]:
     """Best wall time of each of ``fns`` over ``repeat`` rounds that call them in turn.
 
     Alternating, the machine's load of the moment falls on each alike: on a shared machine
     the ratio of two figures measured this way holds where two separate bests of a few
-    calls can be a third apart. Returns the times and each one's last result.
+    calls can be a third apart. ``warm``: each timed call follows an untimed one of the same
+    function, so that none is timed with the caches the one before it left (among many
+    different runs, the first of pneusim's after the compiled peer's took a third longer).
+    Returns the times and each one's last result.
     """
     outs = [fn() for fn in fns]  # a warm-up call each
     best = [float("inf")] * len(fns)
     for _ in range(repeat):
         for i, fn in enumerate(fns):
+            if warm:
+                fn()
             t0 = time.perf_counter()
             outs[i] = fn()
             best[i] = min(best[i], time.perf_counter() - t0)

@@ -60,11 +60,14 @@ lean peer does at 1e-10.
 
 Printed side by side, with the machine's load at the top: for rtol 1e-4, 1e-6, 1e-8, the
 compiled LSODA peer, the lean scipy LSODA (``peers.lean_run``), pneusim ``simulate()`` and
-the bare compiled engine (no time series): the minimum time of the repeats (one fewer for
-the lean scipy peer, as in ``peers.py``; numba's compilation excluded by a warm-up run),
-steps and evaluations where known, the largest error of the figures (stroke times and supply
-air of both cycles) against the same tight pneusim run as ``peers.py``, and the time over the
-engine's.
+the bare compiled engine (no time series), and pneusim at the tolerances between
+(:data:`BETWEEN`): the minimum time of the repeats, the peer's and pneusim's runs timed in
+turn, round after round, so that the machine's load of the moment falls on all alike, each
+timed call after an untimed one of the same run (``bench.best_times``; the lean scipy peer,
+a hundred times slower, on its own, one repeat fewer, as in ``peers.py``; numba's
+compilation excluded by a warm-up run), steps and evaluations where known, the largest
+error of the figures (stroke times and supply air of both cycles) against the same tight
+pneusim run as ``peers.py``, and the time over the engine's.
 
 numbalsoda is needed only here, not by the package. Its environment, outside the repository
 (numbalsoda 0.3.4 is an sdist: it builds with cmake, g++ and gfortran, the last for its
@@ -85,6 +88,7 @@ import os
 import numpy as np
 import pandas as pd
 from bench import best_time as best  # benchmarks/bench.py, beside this script
+from bench import best_times
 from numba import carray, cfunc, njit
 from numbalsoda import lsoda, lsoda_sig
 from peers import (  # benchmarks/peers.py, beside this script
@@ -132,7 +136,8 @@ from peers import (  # benchmarks/peers.py, beside this script
     breaks_away,
     error,
     lean_run,
-    pneusim_rows,
+    pneusim_row,
+    pneusim_runs,
     port,
     print_table,
     psi,
@@ -545,18 +550,28 @@ def main() -> None:
           f"{check_port():.1e}")
     compiled_run(1e-4)  # numba's compilation, outside the timings
     tight = tight_figures()
+    # every fast run (the peer's, pneusim's) timed in turn, round after round, so that the
+    # machine's load of the moment falls on each alike (bench.best_times)
+    runs = [("compiled LSODA peer", rtol, lambda r=rtol: compiled_run(r)) for rtol in RTOLS]
+    for rtol in sorted(RTOLS + BETWEEN, reverse=True):
+        runs += pneusim_runs(rtol)
+    times, outs = best_times([run for _, _, run in runs], repeat, warm=True)
     rows, notes = [], []
     for rtol in RTOLS:
-        dt, (fig, nfev, counts) = best(lambda r=rtol: compiled_run(r), repeat)
-        rows.append(("compiled LSODA peer", rtol, dt, np.nan, nfev, error(fig, tight)))
+        dt, (fig, steps, nfev) = best(lambda r=rtol: lean_run("LSODA", r), max(1, repeat - 1))
+        rows.append(("lean scipy LSODA", rtol, dt, steps, nfev, error(fig, tight)))
+    for (name, rtol, _), dt, out in zip(runs, times, outs, strict=True):
+        if name != "compiled LSODA peer":
+            rows.append(pneusim_row(name, rtol, dt, out, tight))
+            continue
+        fig, nfev, counts = out
+        rows.append((name, rtol, dt, np.nan, nfev, error(fig, tight)))
         notes.append(f"rtol {rtol:g}: compiled peer: {counts[0]} lsoda calls ({counts[4]} "
                      f"windows, {counts[3]} failed), {counts[1]} restarts, {counts[2]} "
                      "crossing(s) taken at a bracket's end")
-        dt, (fig, steps, nfev) = best(lambda r=rtol: lean_run("LSODA", r), max(1, repeat - 1))
-        rows.append(("lean scipy LSODA", rtol, dt, steps, nfev, error(fig, tight)))
-        rows += pneusim_rows(rtol, tight, repeat)
-    for rtol in BETWEEN:
-        rows += pneusim_rows(rtol, tight, repeat)
+    order = {r: i for i, r in enumerate(RTOLS + BETWEEN)}  # the peer's tolerances first
+    first = {"compiled LSODA peer": 0, "lean scipy LSODA": 1}  # then pneusim's runs
+    rows.sort(key=lambda row: (order[row[1]], first.get(row[0], 2)))
     table = print_table(rows)
     print("\n".join(notes))
     print(matched_accuracy(table))

@@ -13,7 +13,10 @@ Printed side by side, the minimum of the repeats, with the machine's load:
 
 - pneusim ``simulate()`` (compiled engine, time series on the 1 ms grid) and the bare
   compiled engine (no time series) with each of its integrators (``solver.scheme``; the
-  default is the row "pneusim engine"), at rtol 1e-4, 1e-6, 1e-8;
+  default is the row "pneusim engine"), at rtol 1e-4, 1e-6, 1e-8, the five runs at each
+  rtol timed in turn, round after round, each after an untimed call of itself
+  (``bench.best_times``: the load of the moment falls on each alike, so that
+  ``simulate()``'s time over the bare run's holds);
 - the lean peer on LSODA, BDF and Radau at the same rtol (atol scaled per state as
   pneusim scales it).
 
@@ -26,10 +29,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from bench import best_time as best  # benchmarks/bench.py, beside this script
+from bench import best_times
 from scipy.integrate import solve_ivp
 
 import pneusim
@@ -310,19 +316,37 @@ def tight_figures() -> dict[str, float]:
         engine="scipy", rtol=1e-10, max_step=2e-4)).summary)
 
 
-def pneusim_rows(rtol: float, tight: dict[str, float], repeat: int) -> list[Row]:
-    """``simulate()``, then the bare engine with each of its integrators, at ``rtol``."""
+def pneusim_runs(rtol: float) -> list[tuple[str, float, Callable[[], Any]]]:
+    """``simulate()``, then the bare engine with each of its integrators, at ``rtol``.
+
+    ``(name, rtol, run)`` each, for :func:`pneusim_rows` (or a longer list of runs timed
+    in turn).
+    """
     opt = pneusim.SolverOptions(rtol=rtol)
-    dt, res = best(lambda: pneusim.simulate(SYSTEM, TASK, opt), repeat)
-    rows = [("pneusim simulate()", rtol, dt, res.n_steps, res.n_fev,
-             error(pneusim_figures(res.summary), tight))]
+    runs = [("pneusim simulate()", rtol, lambda: pneusim.simulate(SYSTEM, TASK, opt))]
     for scheme in SCHEMES:
         o = pneusim.SolverOptions(rtol=rtol, scheme=scheme)
-        dt, run = best(lambda o=o: integrate(SYSTEM, TASK, o, record=False), repeat)
-        s = summarise(SYSTEM, TASK, run.steps, run.y0, run.y)
         name = "pneusim engine" if scheme == DEFAULT_SCHEME else f"engine {scheme}"
-        rows.append((name, rtol, dt, run.n_steps, run.n_fev, error(pneusim_figures(s), tight)))
-    return rows
+        runs.append((name, rtol, lambda o=o: integrate(SYSTEM, TASK, o, record=False)))
+    return runs
+
+
+def pneusim_row(name: str, rtol: float, dt: float, out: Any,
+                tight: dict[str, float]) -> Row:
+    """The row of a run of :func:`pneusim_runs` that took ``dt`` and returned ``out``."""
+    if name == "pneusim simulate()":
+        return (name, rtol, dt, out.n_steps, out.n_fev,
+                error(pneusim_figures(out.summary), tight))
+    s = summarise(SYSTEM, TASK, out.steps, out.y0, out.y)
+    return (name, rtol, dt, out.n_steps, out.n_fev, error(pneusim_figures(s), tight))
+
+
+def pneusim_rows(rtol: float, tight: dict[str, float], repeat: int) -> list[Row]:
+    """The rows of :func:`pneusim_runs` at ``rtol``, the runs timed in turn (best_times)."""
+    runs = pneusim_runs(rtol)
+    times, outs = best_times([run for _, _, run in runs], repeat, warm=True)
+    return [pneusim_row(name, r, dt, out, tight)
+            for (name, r, _), dt, out in zip(runs, times, outs, strict=True)]
 
 
 def print_table(rows: list[Row]) -> pd.DataFrame:
