@@ -207,6 +207,22 @@ def test_a_steps_end_recorded_by_the_call_that_ends_it_is_the_row_a_call_of_its_
         np.testing.assert_array_equal(a, b)
 
 
+def test_a_history_started_with_four_rows_gives_the_same_run(monkeypatch):
+    # the loop pauses (ROOM) whenever the history is full; the caller trims it to what the
+    # delay needs, or doubles it: from four rows it does both many times, the same run
+    from pneusim.engines import compiled, integrate
+
+    system, task, opt = pneusim.System(), pneusim.reference_task(True), pneusim.SolverOptions()
+    roomy = integrate(system, task, opt)
+    monkeypatch.setattr(compiled, "HISTORY_AT_START", 4)
+    small = integrate(system, task, opt)
+    assert 4 < small.history_rows < roomy.history_rows == 1024
+    assert (small.n_steps, small.n_fev) == (roomy.n_steps, roomy.n_fev)
+    for a, b in ((roomy.rows.t, small.rows.t), (roomy.rows.y, small.rows.y),
+                 (roomy.rows.out, small.rows.out)):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_the_history_is_trimmed_to_what_the_delay_needs_or_else_doubled():
     from pneusim.engines.buffers import room_for_rows, room_for_waves
     from pneusim.model.layout import N_REC

@@ -748,6 +748,9 @@ def set_commands(t, y, d, kc, u, bridge, sv):
     keep_measurement(y, d, k, sv)
 
 
+HISTORY_AT_START = 1024
+"""The rows the tubes' delay history starts with (trimmed to what the delay needs, doubled
+when that is more)."""
 ROWS_AT_START = (1024, 16384)
 """The fewest and the most rows the record array of a recording run starts with."""
 
@@ -840,8 +843,8 @@ class CompiledRun:
         self.y = setup.y0.copy()
         self.d = setup.d0.copy()
         w0 = setup.w0 if setup.w0.size else np.zeros(1)
-        self.ht = np.empty(1024)
-        self.hw = np.zeros((1024, HISTORY_BLOCKS * w0.size))
+        self.ht = np.empty(HISTORY_AT_START)
+        self.hw = np.zeros((HISTORY_AT_START, HISTORY_BLOCKS * w0.size))
         self.ht[0] = 0.0
         self.hw[0, : w0.size] = w0  # the lines at rest
         self.sv = np.zeros(N_S)
