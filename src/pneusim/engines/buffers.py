@@ -101,6 +101,12 @@ def room_for_rows(rec: np.ndarray, nrec: int, n_rows: int) -> np.ndarray:
     return grown
 
 
+@compiled(borrows=True)
+def recorded(rec, nrec, t):
+    """Whether the records ``rec[:nrec]`` end at time ``t`` (or later) already."""
+    return nrec > 0 and rec[nrec - 1, REC_T] >= t
+
+
 @compiled()
 def rows_due(t_b, dt_out, n_out):
     """The most output grid points ``n dt_out`` (``n >= n_out``) up to ``t_b``."""

@@ -46,7 +46,6 @@ from ..model.layout import (
     NO,
     NY,
     PRESSURE_SLACK,
-    REC_T,
     STATE_OK,
     Rows,
     keep_chambers_between,
@@ -59,6 +58,7 @@ from .buffers import (
     fill_outputs,
     record,
     record_span,
+    recorded,
     restart_waves,
     room_for_rows,
     room_for_waves,
@@ -366,7 +366,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     sig, sign, thr, level = cond
     f0, J, LU, piv, C, g_old, pv, prev, D = carry
     if task == RECORD_HERE:  # (room for the row made by the caller)
-        if record_rows and (nrec == 0 or rec[nrec - 1, REC_T] < t):
+        if record_rows and not recorded(rec, nrec, t):
             iv[J_NREC] = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
         return OK, False
     if task == EVALUATE_ROWS:
@@ -724,7 +724,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     iv[J_F0_DEDUCED] = 1 if f0_deduced else 0
     iv[J_HN] = hn
     if task == INTEGRATE_AND_RECORD and status == OK and record_rows \
-            and nrec < rec.shape[0] and (nrec == 0 or rec[nrec - 1, REC_T] < t):
+            and nrec < rec.shape[0] and not recorded(rec, nrec, t):
         nrec = record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv)
     iv[J_NREC] = nrec
     iv[J_NOUT] = n_out
@@ -789,6 +789,10 @@ def remember_rows(setup: RunSetup, nrec: int) -> None:
     if len(ROWS_SEEN) >= 256:  # many tasks: start again rather than grow without bound
         ROWS_SEEN.clear()
     ROWS_SEEN[task_key(setup)] = nrec
+
+
+RECORDED = getattr(recorded, "py_func", recorded)
+""":func:`~pneusim.engines.buffers.recorded` for Python's side of a run."""
 
 
 class CompiledRun:
@@ -940,7 +944,7 @@ class CompiledRun:
         """Record the present point unless it is recorded already."""
         if self.record:
             nrec = int(self.iv[J_NREC])
-            if nrec > 0 and self.rec[nrec - 1, REC_T] >= self.sv[S_T]:
+            if RECORDED(self.rec, nrec, self.sv[S_T]):
                 return  # (by the call that ended there, INTEGRATE_AND_RECORD)
             self.rec = room_for_rows(self.rec, nrec, nrec + 1)
             self._call(
