@@ -68,7 +68,7 @@ def test_a_polynomial_of_the_order_is_predicted_and_corrected_exactly(q):
 
 @pytest.mark.parametrize("q", [1, 2, 3, 4, 5])
 @pytest.mark.parametrize("factor", [0.2, 0.5, 1.0, 1.7, 10.0])
-def test_rescaled_differences_are_those_of_the_new_step(q, factor):
+def test_rescaled_differences_are_those_of_the_new_step(q, factor, monkeypatch):
     # for a polynomial of degree q, the differences D_0..D_q kept for a step h, rescaled,
     # are the differences on the grid of step factor h
     p = polynomial(q, 10 + q)
@@ -76,6 +76,7 @@ def test_rescaled_differences_are_those_of_the_new_step(q, factor):
     D = np.zeros((ndf.ROWS, 1))
     D[: q + 1] = differences(p(tn - h * np.arange(q + 1)[::-1])[:, None], q + 1)
     R, T = np.empty((6, 6)), np.empty((6, 1))
+    monkeypatch.setattr(ndf, "step_matrix", python(ndf.step_matrix))  # called from Python
     python(ndf.rescale)(D, q, factor, R, T)
     want = differences(p(tn - factor * h * np.arange(q + 1)[::-1])[:, None], q + 1)
     np.testing.assert_allclose(D[: q + 1], want, rtol=1e-11, atol=1e-12 * np.abs(want).max())

@@ -96,38 +96,34 @@ def start(y, f, h, D):
             D[j, i] = 0.0
 
 
-def _unit() -> np.ndarray:
-    """``U_ij = prod_{m=1}^{i} (m - 1 - j) / m`` for ``i, j = 0 .. MAX_ORDER``."""
-    n = MAX_ORDER + 1
-    U = np.zeros((n, n))
-    U[0] = 1.0
-    for i in range(1, n):
-        for j in range(1, n):
-            U[i, j] = U[i - 1, j] * (i - 1 - j) / i
-    return U
+@compiled(borrows=True)
+def step_matrix(factor, q1, M):
+    """``M_ij = prod_{m=1}^{i} (m - 1 - factor j) / m`` for ``i, j < q1`` (scipy's ``R``)."""
+    for j in range(q1):
+        M[0, j] = 1.0
+    for i in range(1, q1):
+        M[i, 0] = 0.0
+        for j in range(1, q1):
+            M[i, j] = M[i - 1, j] * (i - 1 - factor * j) / i
 
 
-UNIT = _unit()
-"""The rescaling's ``U`` (:func:`rescale`), the same for every order (each order's is its
-leading block) and every step: made once, not at every step change."""
+UNIT = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
+getattr(step_matrix, "py_func", step_matrix)(1.0, MAX_ORDER + 1, UNIT)
+"""The rescaling's ``U`` (:func:`rescale`), :func:`step_matrix` for ``factor = 1``: the
+same for every order (each order's is its leading block) and every step, made once."""
 
 
 @compiled(borrows=True)
 def rescale(D, order, factor, R, T):
     """The differences ``D_0 .. D_q`` for a step ``factor`` times the one they were kept for.
 
-    ``D <- (R U)^T D`` with ``R_ij = prod_{m=1}^{i} (m - 1 - factor j) / m`` and ``U`` the
-    same for ``factor = 1`` (scipy's ``change_D``; ``U`` is :data:`UNIT`); ``R``: ``(q +
-    1)``-square scratch at least, ``T``: ``(q + 1) x n`` scratch.
+    ``D <- (R U)^T D`` with ``R`` the :func:`step_matrix` of ``factor`` and ``U`` that of 1
+    (scipy's ``change_D``; ``U`` is :data:`UNIT`); ``R``: ``(q + 1)``-square scratch at
+    least, ``T``: ``(q + 1) x n`` scratch.
     """
     U = UNIT
     q1 = order + 1
-    for j in range(q1):
-        R[0, j] = 1.0
-    for i in range(1, q1):
-        R[i, 0] = 0.0
-        for j in range(1, q1):
-            R[i, j] = R[i - 1, j] * (i - 1 - factor * j) / i
+    step_matrix(factor, q1, R)
     n = D.shape[1]
     for a in range(q1):  # T = (R U)^T D: row a of it is sum_b (R U)_{b a} D_b
         for i in range(n):
