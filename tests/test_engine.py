@@ -11,6 +11,13 @@ from pneusim.scenario import Initial, Scenario, Step
 KEYS = ("extension_time_s", "retraction_time_s", "supply_air_kg")
 
 
+def assert_same_rows(a, b) -> None:
+    """Two runs' rows equal to the last bit: times, states, outputs and discrete states."""
+    for x, y in ((a.rows.t, b.rows.t), (a.rows.y, b.rows.y), (a.rows.out, b.rows.out),
+                 (a.rows.d, b.rows.d)):
+        np.testing.assert_array_equal(x, y)
+
+
 @pytest.mark.parametrize("bridging", [False, True])
 def test_compiled_engine_matches_the_reference_path_within_half_a_percent(bridging,
                                                                          reference_run):
@@ -160,9 +167,7 @@ def test_a_task_run_before_starts_with_room_for_what_it_recorded_then(monkeypatc
     compiled.ROWS_SEEN[compiled.task_key(setup)] = 10
     assert compiled.record_capacity(setup) == compiled.ROWS_AT_START[0] < n
     grown = integrate(system, task, opt)
-    for a, b in ((first.rows.t, grown.rows.t), (first.rows.y, grown.rows.y),
-                 (first.rows.out, grown.rows.out), (first.rows.d, grown.rows.d)):
-        np.testing.assert_array_equal(a, b)
+    assert_same_rows(first, grown)
 
 
 def test_records_grown_from_one_row_give_the_same_run(monkeypatch):
@@ -176,9 +181,7 @@ def test_records_grown_from_one_row_give_the_same_run(monkeypatch):
     grown = integrate(system, task, opt)
     assert grown.rec.shape[0] >= len(grown.rows.t) > 2**10
     assert (grown.n_steps, grown.n_fev) == (roomy.n_steps, roomy.n_fev)
-    for a, b in ((roomy.rows.t, grown.rows.t), (roomy.rows.y, grown.rows.y),
-                 (roomy.rows.out, grown.rows.out)):
-        np.testing.assert_array_equal(a, b)
+    assert_same_rows(roomy, grown)
 
 
 def test_a_steps_end_recorded_by_the_call_that_ends_it_is_the_row_a_call_of_its_own_makes(
@@ -202,9 +205,7 @@ def test_a_steps_end_recorded_by_the_call_that_ends_it_is_the_row_a_call_of_its_
     apart = integrate(system, task, opt)
     assert n_together == len(calls) - len(task.steps)
     assert calls.count(compiled.RECORD_HERE) == len(task.steps) + 1
-    for a, b in ((together.rows.t, apart.rows.t), (together.rows.y, apart.rows.y),
-                 (together.rows.out, apart.rows.out), (together.rows.d, apart.rows.d)):
-        np.testing.assert_array_equal(a, b)
+    assert_same_rows(together, apart)
 
 
 def test_a_history_started_with_four_rows_gives_the_same_run(monkeypatch):
@@ -218,9 +219,7 @@ def test_a_history_started_with_four_rows_gives_the_same_run(monkeypatch):
     small = integrate(system, task, opt)
     assert 4 < small.history_rows < roomy.history_rows == 1024
     assert (small.n_steps, small.n_fev) == (roomy.n_steps, roomy.n_fev)
-    for a, b in ((roomy.rows.t, small.rows.t), (roomy.rows.y, small.rows.y),
-                 (roomy.rows.out, small.rows.out)):
-        np.testing.assert_array_equal(a, b)
+    assert_same_rows(roomy, small)
 
 
 def test_the_history_is_trimmed_to_what_the_delay_needs_or_else_doubled():
