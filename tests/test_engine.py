@@ -184,6 +184,75 @@ def test_records_grown_from_one_row_give_the_same_run(monkeypatch):
     assert_same_rows(roomy, grown)
 
 
+def test_rows_filled_in_at_every_calls_end_are_those_filled_in_when_the_buffer_is_full(
+        monkeypatch):
+    # a row's state is filled in from its step (buffers.fill_spans) when the buffer of
+    # SPAN_ROWS steps is full, and before every call returns: paused every three steps, a
+    # run fills them all at its calls' ends; the rows are the same to the last bit
+    from pneusim.engines import buffers, compiled, integrate
+
+    system = pneusim.System()
+    task, opt = pneusim.reference_task(False), pneusim.SolverOptions(rtol=1e-4, dt_out=2e-4)
+    whole = integrate(system, task, opt)
+    assert whole.n_steps > 4 * buffers.SPAN_ROWS  # the buffer filled many times over
+    monkeypatch.setattr(compiled, "CHUNK", 3)
+    paused = integrate(system, task, opt)
+    assert (paused.n_steps, paused.n_fev) == (whole.n_steps, whole.n_fev)
+    assert_same_rows(whole, paused)
+
+
+def test_a_rows_state_is_its_steps_cubic_hermite_at_its_time(monkeypatch):
+    # fill_spans by hand: the cubic through a step's ends and slopes, at each of its rows'
+    # times; a chamber the cubic would take past its ends linear instead; the other rows
+    # left as they were
+    from pneusim.engines import buffers, esdirk, set_up
+    from pneusim.model import assembly
+    from pneusim.model.constants import build_constants
+    from pneusim.model.layout import I_M1, I_U1, N_REC, NY, O_P1, O_V2, REC_O, REC_T, REC_Y
+
+    monkeypatch.setattr(buffers, "hermite", esdirk.hermite.py_func)
+    monkeypatch.setattr(buffers, "record_state", buffers.record_state.py_func)
+    system = pneusim.System()
+    k = build_constants(system)
+    y0 = set_up(system, pneusim.reference_task(False), pneusim.SolverOptions()).y0
+    rng = np.random.default_rng(3)
+    t, h = 0.25, 2e-3
+    y1 = y0 + (0.01 * np.abs(y0) + 1e-6) * rng.normal(size=NY)
+    f0, f1 = rng.normal(size=NY), rng.normal(size=NY)  # the bodies' slopes: any
+    f0[I_M1:] = f1[I_M1:] = (y1[I_M1:] - y0[I_M1:]) / h  # the chambers': within their ends
+    sp = np.zeros((2, buffers.N_SPAN))
+    rows = ((0, 1, 4), (1, 5, 6))  # (span, r0, r1): rows 1-3 and 5; rows 0 and 4 untouched
+    for j, r0, r1 in rows:
+        sp[j, buffers.SP_T], sp[j, buffers.SP_H] = t, h
+        sp[j, buffers.SP_R0], sp[j, buffers.SP_R1] = r0, r1
+        sp[j, buffers.SP_Y0:buffers.SP_F0] = y0
+        sp[j, buffers.SP_F0:buffers.SP_Y1] = f0
+        sp[j, buffers.SP_Y1:buffers.SP_F1] = y1
+        sp[j, buffers.SP_F1:] = f1
+    sp[1, buffers.SP_F0 + I_M1] = 1e3 * abs(y1[I_M1] - y0[I_M1]) / h  # a cubic overshoot
+    rec = np.full((6, N_REC), -7.0)
+    rec[:, REC_T] = t + h * np.array([0.0, 0.1, 0.5, 1.0, 0.0, 0.4])
+    assert buffers.fill_spans.py_func(sp, 2, k, rec, np.empty(NY)) == 0
+    for r in (0, 4):  # no span's rows: as they were
+        expect = np.full(N_REC, -7.0)
+        expect[REC_T] = rec[r, REC_T]
+        np.testing.assert_array_equal(rec[r], expect)
+    for r in (1, 2, 3):  # s: 0.1, 0.5, 1 (as the rows' times give it)
+        s = (rec[r, REC_T] - t) / h
+        cubic = ((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * h * f0
+                 + (3 * s**2 - 2 * s**3) * y1 + (s**3 - s**2) * h * f1)
+        size = np.abs(y0) + np.abs(y1) + h * (np.abs(f0) + np.abs(f1))  # of the terms
+        assert np.all(np.abs(rec[r, REC_Y:REC_Y + NY] - cubic) <= 1e-14 * size)
+        P1, _, _, _, _, V2 = assembly.chamber_states(rec[r, REC_Y:REC_Y + NY], k)
+        assert rec[r, REC_O + O_P1] == P1 and rec[r, REC_O + O_V2] == V2
+    # row 5 (s = 0.4): chamber 1's air would overshoot on the cubic; the chambers' states
+    # from the first chamber's on are linear between the ends
+    linear = y0 + (rec[5, REC_T] - t) / h * (y1 - y0)
+    size = np.abs(y0) + np.abs(y1)
+    assert np.all(np.abs(rec[5, REC_Y + I_M1:REC_Y + NY] - linear[I_M1:]) <= 1e-14 * size[I_M1:])
+    assert min(y0[I_U1], y1[I_U1]) <= rec[5, REC_Y + I_U1] <= max(y0[I_U1], y1[I_U1])
+
+
 def test_a_steps_end_recorded_by_the_call_that_ends_it_is_the_row_a_call_of_its_own_makes(
         monkeypatch):
     # INTEGRATE_AND_RECORD: the engine call that ends a step records its end point; the
