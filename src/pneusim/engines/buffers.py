@@ -7,15 +7,6 @@ on) is Python's, between calls of the integrator's loop, which pauses before a s
 might not find room (:data:`pneusim.engines.compiled.ROOM`); writing into them
 (:func:`store_waves`, :func:`record`, :func:`record_span`) is compiled, and only borrows
 the arrays.
-
-A step's rows on the output grid are written in two halves. While the loop runs, what
-depends on the moment (the time, the discrete state, the step, the waves arriving then and
-the nodes' pressures, :func:`record_moment`) goes into the rows, and the step itself (its
-ends and their slopes) into a small buffer of spans; the rows' states (the step's cubic
-Hermite, :func:`record_state`) are filled in from the buffer when it is full and before the
-call returns (:func:`fill_spans`), all at once. Filled in a tight loop, a row costs about
-half what it cost inside the integrator's loop, and each row is the same to the last bit:
-the same arithmetic on the same numbers.
 """
 
 from __future__ import annotations
@@ -40,18 +31,6 @@ from ..model.layout import (
 from ..model.tubes import interval_tangents
 from .cache import compiled
 from .esdirk import hermite
-
-SPAN_ROWS = 64
-"""Steps a call of the integrator's loop keeps in its buffer of spans before their rows'
-states are filled in (:func:`fill_spans`); a buffer of 42 kB, which stays in the cache."""
-SP_T, SP_H, SP_R0, SP_R1 = 0, 1, 2, 3
-"""A span's columns: the step's start and length, s, and the rows it has, ``[r0, r1)``."""
-SP_Y0 = 4
-SP_F0 = SP_Y0 + NY
-SP_Y1 = SP_F0 + NY
-SP_F1 = SP_Y1 + NY
-N_SPAN = SP_F1 + NY
-"""Then the step's start state, its slope there, its end state and its slope there."""
 
 
 def room_for_waves(t: float, ht: np.ndarray, hw: np.ndarray, hn: int, tau_keep: float
@@ -135,14 +114,20 @@ def rows_due(t_b, dt_out, n_out):
 
 
 @compiled(borrows=True)
-def record_moment(t, k, d, ht, hw, hn, step, rec, nrec, pv):
-    """Write into row ``nrec`` what depends on the moment ``t``; returns ``nrec + 1``.
+def record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv):
+    """Write one row into the record array ``rec`` at ``nrec``; returns ``nrec + 1``.
 
-    The time, the discrete state, the step and the waves arriving at the tubes' ends
-    (:func:`~pneusim.model.assembly.arriving_waves`), with ``pv``, the pressures its tubes'
-    nodes are to be solved from. The row's state is written by :func:`record_state`.
+    Room must have been made (:func:`room_for_rows`). A row holds the time, the state, the
+    chambers' states among the outputs (:func:`~pneusim.model.assembly.held_outputs`), the
+    discrete state, the step and the waves arriving at the tubes' ends (the columns
+    :data:`~pneusim.model.layout.REC_T` on), with ``pv``, the pressures its tubes' nodes
+    are to be solved from: what its other outputs are evaluated from when they are read
+    (:func:`fill_outputs`). Nothing else is evaluated here.
     """
     rec[nrec, REC_T] = t
+    for i in range(NY):
+        rec[nrec, REC_Y + i] = y[i]
+    assembly.held_outputs(y, k, rec, nrec, REC_O)
     for i in range(ND):
         rec[nrec, REC_D + i] = d[i]
     rec[nrec, REC_STEP] = step
@@ -154,32 +139,6 @@ def record_moment(t, k, d, ht, hw, hn, step, rec, nrec, pv):
     rec[nrec, REC_PV] = pv[0]
     rec[nrec, REC_PV + 1] = pv[1]
     return nrec + 1
-
-
-@compiled(borrows=True)
-def record_state(y, k, rec, r):
-    """Write the state ``y`` and the chambers' states among the outputs into row ``r``.
-
-    The chambers' states: :func:`~pneusim.model.assembly.held_outputs`.
-    """
-    for i in range(NY):
-        rec[r, REC_Y + i] = y[i]
-    assembly.held_outputs(y, k, rec, r, REC_O)
-
-
-@compiled(borrows=True)
-def record(t, y, k, d, ht, hw, hn, step, rec, nrec, pv):
-    """Write one row into the record array ``rec`` at ``nrec``; returns ``nrec + 1``.
-
-    Room must have been made (:func:`room_for_rows`). A row holds the time, the state, the
-    chambers' states among the outputs (:func:`~pneusim.model.assembly.held_outputs`), the
-    discrete state, the step and the waves arriving at the tubes' ends (the columns
-    :data:`~pneusim.model.layout.REC_T` on), with ``pv``, the pressures its tubes' nodes
-    are to be solved from: what its other outputs are evaluated from when they are read
-    (:func:`fill_outputs`). Nothing else is evaluated here.
-    """
-    record_state(y, k, rec, nrec)
-    return record_moment(t, k, d, ht, hw, hn, step, rec, nrec, pv)
 
 
 @compiled(borrows=True)
@@ -209,54 +168,18 @@ def fill_outputs(rec, nrec, k, y, d, dy, out):
 
 @compiled(borrows=True)
 def record_span(t, t_b, h, y, f0, y1, f1, k, d, ht, hw, hn, step, dt_out, n_out, rec, nrec,
-                sp, nsp, yp, pv):
-    """Record the output grid points in ``(t, t_b]`` of the step from ``t``.
+                yp, pv):
+    """Record the output grid points in ``(t, t_b]`` of the step from ``t`` (Hermite).
 
     Room for :func:`rows_due` rows must have been made (:func:`room_for_rows`, before the
-    integrator's loop takes the step). What depends on the moment is written into the rows
-    now (:func:`record_moment`); the step into the buffer of spans ``sp`` at ``nsp``, from
-    which the rows' states are filled in (:func:`fill_spans`, here when the buffer is full;
-    ``yp`` is scratch). Returns ``(nrec, n_out, nsp)``.
+    integrator's loop takes the step). Returns ``(nrec, n_out)``.
     """
-    r0 = nrec
     while n_out * dt_out <= t_b:
         tg = n_out * dt_out
         if tg > t:
-            nrec = record_moment(tg, k, d, ht, hw, hn, step, rec, nrec, pv)
+            s = (tg - t) / h
+            hermite(s, h, y, f0, y1, f1, yp)
+            keep_chambers_between(s, y, y1, yp)
+            nrec = record(tg, yp, k, d, ht, hw, hn, step, rec, nrec, pv)
         n_out += 1
-    if nrec > r0:
-        sp[nsp, SP_T] = t
-        sp[nsp, SP_H] = h
-        sp[nsp, SP_R0] = r0
-        sp[nsp, SP_R1] = nrec
-        for i in range(NY):
-            sp[nsp, SP_Y0 + i] = y[i]
-            sp[nsp, SP_F0 + i] = f0[i]
-            sp[nsp, SP_Y1 + i] = y1[i]
-            sp[nsp, SP_F1 + i] = f1[i]
-        nsp += 1
-        if nsp == sp.shape[0]:
-            nsp = fill_spans(sp, nsp, k, rec, yp)
-    return nrec, n_out, nsp
-
-
-@compiled(borrows=True)
-def fill_spans(sp, nsp, k, rec, yp):
-    """Fill in the states of the rows of the spans ``sp[:nsp]``; returns 0 (the buffer empty).
-
-    Each row's state is its step's cubic Hermite at the row's time
-    (:func:`~pneusim.engines.esdirk.hermite`), kept between the step's ends where it would
-    take a chamber outside them (:func:`~pneusim.model.layout.keep_chambers_between`), and
-    written with its chambers' states (:func:`record_state`). ``yp`` is scratch.
-    """
-    for j in range(nsp):
-        t = sp[j, SP_T]
-        h = sp[j, SP_H]
-        y0 = sp[j, SP_Y0:SP_F0]
-        y1 = sp[j, SP_Y1:SP_F1]
-        for r in range(int(sp[j, SP_R0]), int(sp[j, SP_R1])):
-            s = (rec[r, REC_T] - t) / h
-            hermite(s, h, y0, sp[j, SP_F0:SP_Y1], y1, sp[j, SP_F1:N_SPAN], yp)
-            keep_chambers_between(s, y0, y1, yp)
-            record_state(yp, k, rec, r)
-    return 0
+    return nrec, n_out

@@ -55,10 +55,7 @@ from ..model.layout import (
 from ..model.tubes import HISTORY_BLOCKS, history_misfit
 from . import esdirk, ndf, rules
 from .buffers import (
-    N_SPAN,
-    SPAN_ROWS,
     fill_outputs,
-    fill_spans,
     record,
     record_span,
     recorded,
@@ -333,10 +330,7 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     arrays made).
 
     ``record_rows``: record the output grid's points the steps pass
-    (:func:`~pneusim.engines.buffers.record_span`); their states are filled in from the
-    steps kept meanwhile, every ``SPAN_ROWS`` steps and before the call returns
-    (:func:`~pneusim.engines.buffers.fill_spans`), so that the rows are whole between
-    calls. The records ``rec`` and the history
+    (:func:`~pneusim.engines.buffers.record_span`). The records ``rec`` and the history
     ``(ht, hw)`` are never replaced here: before a step that might not find room in them
     the call pauses with status :data:`ROOM`, and the caller makes it.
 
@@ -400,9 +394,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
     w_st = np.empty((n_st, nw))  # the waves sent at each stage
     R = np.empty((ndf.MAX_ORDER + 1, ndf.MAX_ORDER + 1))  # the NDF's rescaling scratch
     T = np.empty((ndf.MAX_ORDER + 1, NY))
-    sp = np.empty((SPAN_ROWS if record_rows else 1, N_SPAN))  # the steps whose rows' states
-    nsp = np.int64(0)  # are still to be filled in (buffers.fill_spans), all before this
-    # call returns; an int64, not a literal 0, for which record_span would compile twice
     if command[0]:
         assembly.set_commands(t, y, d, k, command[1], command[2])
     status = OK
@@ -654,9 +645,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                     copy_state(ye, y_fail)
                     break
                 if record_rows and n_out * dt_out <= te:
-                    nrec, n_out, nsp = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn,
-                                                   step, dt_out, n_out, rec, nrec, sp, nsp,
-                                                   yp, pv)
+                    nrec, n_out = record_span(t, te, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                              dt_out, n_out, rec, nrec, yp, pv)
                 if k.has_tube:
                     hn = history_row(SEND, te, ye, fz, -rules.slope_step(s_best * h, te), k, d,
                                      ht, hw, hn, out, waves, yp, dy, wp, pv)
@@ -676,9 +666,8 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 continue
             # --- step acceptance: record, store the waves, move on, maybe a new Jacobian ---
             if record_rows and n_out * dt_out <= t1:
-                nrec, n_out, nsp = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn,
-                                               step, dt_out, n_out, rec, nrec, sp, nsp, yp,
-                                               pv)
+                nrec, n_out = record_span(t, t1, h, y, f0, y1, f1, k, d, ht, hw, hn, step,
+                                          dt_out, n_out, rec, nrec, yp, pv)
             if k.has_tube:
                 if t1 != t + h:  # snapped to the bound: the waves sent there
                     hn = history_row(SEND, t1, y1, fz, -rules.slope_step(h, t1), k, d, ht, hw,
@@ -722,8 +711,6 @@ def integrate_span(kc, y, d, sv, iv, ht, hw, cond, t_end, step, tol, scheme, rec
                 h *= fac
             if t >= t_bound:
                 break
-    if nsp > 0:
-        fill_spans(sp, nsp, k, rec, yp)
     sv[S_T] = t
     sv[S_H] = h
     sv[S_TLAST] = t_last_event
