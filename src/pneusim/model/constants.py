@@ -95,8 +95,12 @@ positions ``tab_x`` (m), conductances ``tab_C`` (m^3/(s Pa)) and critical ratios
 ``tab_b``."""
 
 
-def _parameters() -> list[tuple[str, str, str, type]]:
-    """``(const name, part, field, type)`` of every parameter of the system."""
+def _parameters() -> list[tuple[str, str, str, type, tuple[Any, ...] | None]]:
+    """``(const name, part, field, type, choices)`` of every parameter of the system.
+
+    ``choices``: the values of a parameter with choices (its constant is the index of its
+    value among them), else None.
+    """
     out = []
     for part, cls in COMPONENTS.items():
         for f in dataclasses.fields(cls):
@@ -104,20 +108,27 @@ def _parameters() -> list[tuple[str, str, str, type]]:
             if meta.get("table"):
                 continue  # a table enters as derived columns
             kind: type = int if meta.get("integer") or meta.get("choices") else float
-            out.append((meta.get("const") or f.name, part, f.name, kind))
+            out.append((meta.get("const") or f.name, part, f.name, kind, meta.get("choices")))
     return out
 
 
 PARAMETERS = _parameters()
+_BY_PART = [(part, [(field, kind, choices) for _, p, field, kind, choices in PARAMETERS
+                    if p == part]) for part in dict.fromkeys(p for _, p, _, _, _ in PARAMETERS)]
+"""The parameters by part, in the order of :data:`PARAMETERS` (which lists them part by part):
+what :func:`build_constants` reads, each part looked up once."""
+if [(p, f) for p, fields in _BY_PART for f, _, _ in fields] != \
+        [(p, f) for _, p, f, _, _ in PARAMETERS]:  # pragma: no cover - a declaration error
+    raise RuntimeError("the system's parameters are not listed part by part")
 
 
 def _fields() -> list[tuple[str, type]]:
-    names = [name for name, _, _, _ in PARAMETERS] + list(DERIVED)
+    names = [name for name, _, _, _, _ in PARAMETERS] + list(DERIVED)
     clash = sorted({n for n in names if names.count(n) > 1})
     if clash:
         raise RuntimeError(f"constants named twice: {', '.join(clash)}; give the parameter a "
                            "const name of its own (pneusim.params.param(const=...))")
-    return [(name, kind) for name, _, _, kind in PARAMETERS] + \
+    return [(name, kind) for name, _, _, kind, _ in PARAMETERS] + \
         [(name, kind) for name, (kind, _) in DERIVED.items()]
 
 
@@ -143,20 +154,17 @@ def as_record(k: Constants) -> np.ndarray:
     return np.array([tuple(k)], dtype=RECORD)
 
 
-def _value(part_obj: Any, name: str, kind: type) -> Any:
-    value = getattr(part_obj, name)
-    meta = part_obj.__dataclass_fields__[name].metadata
-    if meta.get("choices"):
-        return meta["choices"].index(value)
-    return kind(value)
-
-
 @functools.lru_cache(maxsize=512)
 def build_constants(system: System) -> Constants:
     """The constants of a validated system.
 
     Kept for the last 512 systems: a run and its analysis ask for the same ones again.
     """
-    values = [_value(getattr(system, part), field, kind) for _, part, field, kind in PARAMETERS]
+    values = []
+    for part, fields in _BY_PART:
+        obj = getattr(system, part)
+        for field, kind, choices in fields:
+            value = getattr(obj, field)
+            values.append(kind(value) if choices is None else choices.index(value))
     values += [kind(derive(system)) for kind, derive in DERIVED.values()]
     return Constants(*values)
