@@ -8,7 +8,8 @@ Prints, in one run and side by side:
    (stroke times, supply air), and the speed ratio to the compiled engine;
 2. the real-time factor (simulated seconds per wall second) of one compiled run, with the
    reference 1 m tubes and without tubes, and what bounds it: the cost of one evaluation of
-   the right-hand side and the fewest steps the tubes' delay allows;
+   the right-hand side and the fewest steps the tubes' delay allows, and how many steps the
+   delay held to its length where the error control asked for longer ones;
 3. batches of variants of the reference task (random load mass and supply pressure): wall
    time, runs per second, peak memory, and the speed-up from one to two worker threads;
 4. a sampled controller: a PID position move at 1 kHz (a minimum-jerk trajectory from -100
@@ -159,6 +160,46 @@ def evaluation_cost(system: pneusim.System, n: int) -> tuple[float, float]:
     return costs[0], costs[-1]
 
 
+def delay_cap(system: pneusim.System, task: pneusim.Scenario,
+              options: pneusim.SolverOptions) -> tuple[int, int, float, dict[int, float]]:
+    """How far the tubes' delay bounds a compiled run's steps.
+
+    The run is cut into calls of one step each (the results do not depend on where the
+    calls are cut), and after each the step the error control asks for next, before the
+    loop caps it at one segment's delay, is read. Returns the steps, those the delay capped
+    (the next step asked for was longer than the delay), the median of what those asked
+    for, in delays, and, for a cap of 2, 3 and 5 delays instead of one, about how many steps
+    the run would take at the steps asked for (each stretch between two steps' ends at the
+    step asked for at its start, within the cap).
+    """
+    from pneusim.engines import compiled, integrate
+
+    seen: list[tuple[float, float, int]] = []
+    call = compiled.CompiledRun._call
+
+    def watched(run: compiled.CompiledRun, *args: object) -> object:
+        out = call(run, *args)
+        seen.append((float(run.sv[compiled.S_T]), float(run.sv[compiled.S_H]),
+                     int(run.iv[compiled.J_NSTEPS])))
+        return out
+
+    chunk = compiled.CHUNK
+    compiled.CHUNK, compiled.CompiledRun._call = 1, watched
+    try:
+        run = integrate(system, task, options, record=False)
+    finally:
+        compiled.CHUNK, compiled.CompiledRun._call = chunk, call
+    a = np.array(seen)
+    a = a[np.r_[True, np.diff(a[:, 2]) > 0]]  # one entry a step taken
+    t, asked, tau = a[:, 0], a[:, 1] / run.k.tau, run.k.tau
+    capped = asked[:-1] > 1.001
+    dt = np.diff(t)
+    fewer = {cap: float(np.sum(dt / np.maximum(np.minimum(asked[:-1], cap) * tau, dt)))
+             for cap in (2, 3, 5)}
+    return (run.n_steps, int(np.sum(capped)),
+            float(np.median(asked[:-1][capped])) if capped.any() else 0.0, fewer)
+
+
 def run_has_tube(system: pneusim.System) -> bool:
     """Whether ``system`` has tubes between the valve and the chambers."""
     return system.tube.L_t > 0.0
@@ -206,6 +247,14 @@ def real_time_factor(quick: bool) -> None:
                   f"implicit stages, the end slope and the waves' slopes) and nothing "
                   f"else, the real-time factor could be at most "
                   f"{run.t / (fewest * 4 * warm):.0f}")
+            for rtol in (1e-4, 1e-6):
+                n, capped, median, fewer = delay_cap(system, task,
+                                                     pneusim.SolverOptions(rtol=rtol))
+                print(f"     the delay's cap at rtol {rtol:g}: {capped} of {n} steps "
+                      f"({100 * capped / n:.0f} %) were as long as one delay where the error "
+                      f"control asked for longer (median {median:.1f} delays); at the steps "
+                      "it asked for, up to 2 / 3 / 5 delays, about "
+                      + " / ".join(f"{v:.0f}" for v in fewer.values()) + " steps")
 
 
 def batches(sizes: list[int], rtol: float) -> None:
