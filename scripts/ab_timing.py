@@ -98,13 +98,20 @@ def main() -> None:
         sys.exit("ab_timing: give one --cache per tree, or none")
     trees = [name for name, _ in pairs]
     workers = []
+
+    def header(name: str, w: subprocess.Popen[str]) -> list[str]:
+        line = w.stdout.readline().strip() if w.stdout is not None else ""
+        if not line:
+            sys.exit(f"ab_timing: a worker of {name} ended before timing anything (its error "
+                     "is above)")
+        return line.split("|")
+
     for (name, src), cache in zip(pairs, caches, strict=True):
         first = start(name, src, cache)
-        names = first.stdout.readline().strip().split("|")  # compiled: the others load it
-        workers.append((name, first, names))
+        workers.append((name, first, header(name, first)))  # compiled: the others load it
         for _ in range(args.processes - 1):
             w = start(name, src, cache)
-            workers.append((name, w, w.stdout.readline().strip().split("|")))
+            workers.append((name, w, header(name, w)))
     names = workers[0][2]
     if any(n != names for _, _, n in workers):
         sys.exit("ab_timing: the trees' workers time different runs")
