@@ -113,13 +113,6 @@ def _parameters() -> list[tuple[str, str, str, type, tuple[Any, ...] | None]]:
 
 
 PARAMETERS = _parameters()
-_BY_PART = [(part, [(field, kind, choices) for _, p, field, kind, choices in PARAMETERS
-                    if p == part]) for part in dict.fromkeys(p for _, p, _, _, _ in PARAMETERS)]
-"""The parameters by part, in the order of :data:`PARAMETERS` (which lists them part by part):
-what :func:`build_constants` reads, each part looked up once."""
-if [(p, f) for p, fields in _BY_PART for f, _, _ in fields] != \
-        [(p, f) for _, p, f, _, _ in PARAMETERS]:  # pragma: no cover - a declaration error
-    raise RuntimeError("the system's parameters are not listed part by part")
 
 
 def _fields() -> list[tuple[str, type]]:
@@ -161,10 +154,8 @@ def build_constants(system: System) -> Constants:
     Kept for the last 512 systems: a run and its analysis ask for the same ones again.
     """
     values = []
-    for part, fields in _BY_PART:
-        obj = getattr(system, part)
-        for field, kind, choices in fields:
-            value = getattr(obj, field)
-            values.append(kind(value) if choices is None else choices.index(value))
+    for _, part, field, kind, choices in PARAMETERS:  # types, choices: read once (_parameters)
+        value = getattr(getattr(system, part), field)
+        values.append(kind(value) if choices is None else choices.index(value))
     values += [kind(derive(system)) for kind, derive in DERIVED.values()]
     return Constants(*values)
